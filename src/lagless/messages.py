@@ -1,0 +1,256 @@
+"""Typed messages between the local and the remote side, and their binary codec.
+
+A packet is a fixed little-endian header, the message payload and a CRC-32 trailer::
+
+    offset size  field
+    0      2     magic b"LL"
+    2      1     protocol version (PROTOCOL_VERSION)
+    3      1     message type id
+    4      4     sequence number (uint32, per sender and direction)
+    8      8     send time [s] (float64, the sender's clock)
+    16     4     payload length [bytes] (uint32)
+    20     n     payload (the message's own layout, below)
+    20+n   4     CRC-32 of bytes [0, 20+n)
+
+Decoding checks the length, the magic, the version, the type, the payload length and the
+CRC before it parses the payload, and refuses non-finite numbers. Anything wrong raises
+:class:`~lagless.errors.DecodeError`, never another exception.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import zlib
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple, Protocol, TypeVar
+
+from lagless.errors import DecodeError
+
+__all__ = [
+    "HEADER_SIZE",
+    "MAX_PAYLOAD",
+    "OVERHEAD",
+    "PROTOCOL_VERSION",
+    "Message",
+    "ModelUpdate",
+    "OperatorCommand",
+    "Packet",
+    "RobotState",
+    "Vec3",
+    "decode",
+    "encode",
+    "message_types",
+    "register_message",
+]
+
+PROTOCOL_VERSION = 1
+MAGIC = b"LL"
+_HEADER = struct.Struct("<2sBBIdI")
+_TRAILER = struct.Struct("<I")
+HEADER_SIZE = _HEADER.size
+OVERHEAD = _HEADER.size + _TRAILER.size
+"""Bytes a packet adds to its payload."""
+MAX_PAYLOAD = 64 * 1024 * 1024
+"""The largest payload accepted [bytes]; a longer declared length is refused."""
+
+Vec3 = tuple[float, float, float]
+
+
+class Message(Protocol):
+    """What every message type provides."""
+
+    TYPE_ID: ClassVar[int]
+
+    def payload(self) -> bytes:
+        """The message's payload bytes."""
+        ...
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> Message:
+        """Parse a payload; raise :class:`DecodeError` if it is malformed."""
+        ...
+
+
+_M = TypeVar("_M", bound=type)
+_TYPES: dict[int, type] = {}
+
+
+def register_message(cls: _M) -> _M:
+    """Class decorator: make a message type known to :func:`decode` by its ``TYPE_ID``."""
+    type_id = cls.TYPE_ID  # type: ignore[attr-defined]
+    if not 0 < type_id < 256:
+        raise ValueError(f"TYPE_ID must be in 1..255, got {type_id}")
+    if type_id in _TYPES and _TYPES[type_id] is not cls:
+        raise ValueError(f"TYPE_ID {type_id} is taken by {_TYPES[type_id].__name__}")
+    _TYPES[type_id] = cls
+    return cls
+
+
+def message_types() -> dict[int, type]:
+    """The registered message types, by type id."""
+    return dict(_TYPES)
+
+
+def _finite(values: tuple[float, ...], what: str) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise DecodeError(f"{what} holds a non-finite number ({v})")
+
+
+_VEC9 = struct.Struct("<9d")
+
+
+@register_message
+@dataclass(frozen=True, slots=True)
+class OperatorCommand:
+    """The operator's device state, sent local → remote.
+
+    position: device position in the task frame [m]
+    velocity: device velocity [m/s]
+    force: force the operator applies to the device, as estimated locally [N]
+    enable: the operator's enable (deadman) input
+    """
+
+    TYPE_ID: ClassVar[int] = 1
+    _LAYOUT: ClassVar[struct.Struct] = struct.Struct("<9d?")
+
+    position: Vec3
+    velocity: Vec3
+    force: Vec3
+    enable: bool = True
+
+    def payload(self) -> bytes:
+        return self._LAYOUT.pack(*self.position, *self.velocity, *self.force, self.enable)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> OperatorCommand:
+        if len(payload) != cls._LAYOUT.size:
+            raise DecodeError(f"OperatorCommand payload is {len(payload)} bytes, expected {cls._LAYOUT.size}")
+        v = cls._LAYOUT.unpack(payload)
+        _finite(v[:9], "OperatorCommand")
+        return cls((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]), bool(v[9]))
+
+
+@register_message
+@dataclass(frozen=True, slots=True)
+class RobotState:
+    """The remote robot's state and measured force, sent remote → local.
+
+    position: tool position in the task frame [m]
+    velocity: tool velocity [m/s]
+    force: force the environment applies to the tool, from the force sensor [N]
+    """
+
+    TYPE_ID: ClassVar[int] = 2
+
+    position: Vec3
+    velocity: Vec3
+    force: Vec3
+
+    def payload(self) -> bytes:
+        return _VEC9.pack(*self.position, *self.velocity, *self.force)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> RobotState:
+        if len(payload) != _VEC9.size:
+            raise DecodeError(f"RobotState payload is {len(payload)} bytes, expected {_VEC9.size}")
+        v = _VEC9.unpack(payload)
+        _finite(v, "RobotState")
+        return cls((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]))
+
+
+_UPDATE_HEAD = struct.Struct("<BII")  # name length, revision, number of float64 values
+
+
+@register_message
+@dataclass(frozen=True, slots=True)
+class ModelUpdate:
+    """An environment-model update of any size, sent remote → local.
+
+    model: the model's name (at most 255 bytes of UTF-8), for example "plane"
+    revision: the model revision this update produces
+    values: the model's numeric parameters (SI units; their meaning depends on the model)
+    data: an opaque blob (for example, compressed geometry)
+    """
+
+    TYPE_ID: ClassVar[int] = 3
+
+    model: str
+    revision: int
+    values: tuple[float, ...] = ()
+    data: bytes = b""
+
+    def payload(self) -> bytes:
+        name = self.model.encode("utf-8")
+        if len(name) > 255:
+            raise ValueError("ModelUpdate.model is longer than 255 bytes")
+        head = _UPDATE_HEAD.pack(len(name), self.revision, len(self.values))
+        return b"".join((head, name, struct.pack(f"<{len(self.values)}d", *self.values), self.data))
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> ModelUpdate:
+        if len(payload) < _UPDATE_HEAD.size:
+            raise DecodeError("ModelUpdate payload is shorter than its header")
+        name_len, revision, n_values = _UPDATE_HEAD.unpack_from(payload)
+        start = _UPDATE_HEAD.size
+        values_at = start + name_len
+        data_at = values_at + 8 * n_values
+        if data_at > len(payload):
+            raise DecodeError(
+                f"ModelUpdate declares {name_len} name bytes and {n_values} values, "
+                f"more than its {len(payload)}-byte payload holds"
+            )
+        try:
+            name = payload[start:values_at].decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise DecodeError(f"ModelUpdate name is not UTF-8: {exc}") from None
+        values = struct.unpack_from(f"<{n_values}d", payload, values_at)
+        _finite(values, "ModelUpdate")
+        return cls(name, revision, values, bytes(payload[data_at:]))
+
+
+class Packet(NamedTuple):
+    """A decoded packet."""
+
+    seq: int
+    send_time: float  # [s], the sender's clock
+    message: Message
+    size: int  # bytes on the wire
+
+
+def encode(message: Message, seq: int, send_time: float) -> bytes:
+    """The packet bytes of ``message`` with sequence number ``seq`` and send time [s]."""
+    payload = message.payload()
+    if len(payload) > MAX_PAYLOAD:
+        raise ValueError(f"payload of {len(payload)} bytes exceeds MAX_PAYLOAD ({MAX_PAYLOAD})")
+    head = _HEADER.pack(MAGIC, PROTOCOL_VERSION, message.TYPE_ID, seq & 0xFFFFFFFF, send_time, len(payload))
+    crc = zlib.crc32(payload, zlib.crc32(head))
+    return b"".join((head, payload, _TRAILER.pack(crc)))
+
+
+def decode(data: bytes) -> Packet:
+    """Parse one packet; raise :class:`DecodeError` for anything malformed."""
+    n = len(data)
+    if n < OVERHEAD:
+        raise DecodeError(f"packet of {n} bytes is shorter than the {OVERHEAD}-byte minimum")
+    magic, version, type_id, seq, send_time, length = _HEADER.unpack_from(data)
+    if magic != MAGIC:
+        raise DecodeError(f"bad magic {magic!r}, expected {MAGIC!r}")
+    if version != PROTOCOL_VERSION:
+        raise DecodeError(f"unsupported protocol version {version}, this side speaks {PROTOCOL_VERSION}")
+    cls = _TYPES.get(type_id)
+    if cls is None:
+        raise DecodeError(f"unknown message type {type_id}; known: {sorted(_TYPES)}")
+    if length > MAX_PAYLOAD:
+        raise DecodeError(f"declared payload of {length} bytes exceeds MAX_PAYLOAD ({MAX_PAYLOAD})")
+    if n != OVERHEAD + length:
+        raise DecodeError(f"packet is {n} bytes but its header declares {OVERHEAD + length}")
+    end = HEADER_SIZE + length
+    (crc,) = _TRAILER.unpack_from(data, end)
+    if zlib.crc32(memoryview(data)[:end]) != crc:
+        raise DecodeError("CRC mismatch: the packet is corrupted")
+    if not math.isfinite(send_time):
+        raise DecodeError("send time is not finite")
+    message: Message = cls.from_payload(bytes(memoryview(data)[HEADER_SIZE:end]))
+    return Packet(seq, send_time, message, n)

@@ -1,0 +1,119 @@
+"""The result of a run: time series, metrics, and how to plot them."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FigureSpec", "Panel", "RunResult", "jsonable"]
+
+MetricValue = float | int | bool | str | None
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One axes of a figure: the listed series against time.
+
+    series: names in :attr:`RunResult.series`; a 2-D series may be narrowed to one
+        column with ``"name[k]"`` (for example ``"robot_position[0]"`` for x)
+    ylabel: the axis label, with its unit
+    """
+
+    series: tuple[str, ...]
+    ylabel: str
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """A figure that a run draws: ``name`` is the PNG's file stem."""
+
+    name: str
+    title: str
+    panels: tuple[Panel, ...]
+
+
+@dataclass
+class RunResult:
+    """What a scenario run returns.
+
+    scenario: the scenario's registered name
+    config: the parameter values used (SI units, see ``lagless params``)
+    seed: the seed of every random draw
+    time: sample times [s], shape (N,)
+    series: named samples, each of shape (N,) or (N, k), taken at ``time``
+    units: the unit of each series, for example ``{"robot_force": "N"}``
+    metrics: named scalar results (documented in the README)
+    figures: the figures to draw from ``series``
+    topics: MCAP channel name → the series it carries (default: one ``/run`` channel)
+    """
+
+    scenario: str
+    config: dict[str, Any]
+    seed: int
+    time: np.ndarray
+    series: dict[str, np.ndarray]
+    units: dict[str, str]
+    metrics: dict[str, MetricValue]
+    figures: tuple[FigureSpec, ...] = ()
+    topics: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = len(self.time)
+        for name, values in self.series.items():
+            if len(values) != n:
+                raise ValueError(f"series {name!r} has {len(values)} samples, time has {n}")
+
+    def summary(self) -> dict[str, Any]:
+        """Scenario, seed, config and metrics as plain JSON-able values."""
+        return {
+            "scenario": self.scenario,
+            "seed": self.seed,
+            "config": jsonable(self.config),
+            "metrics": jsonable(self.metrics),
+        }
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """:meth:`summary` as JSON text."""
+        return json.dumps(self.summary(), indent=indent, sort_keys=False)
+
+    def save(self, out_dir: str | Path) -> dict[str, Path]:
+        """Write ``metrics.json``, ``run.mcap`` and the PNG figures into ``out_dir``.
+
+        Returns the written paths by kind (``"metrics"``, ``"mcap"``, and one per figure).
+        """
+        from lagless.report import plot_figures, write_mcap
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths: dict[str, Path] = {}
+        metrics_path = out / "metrics.json"
+        metrics_path.write_text(self.to_json() + "\n")
+        paths["metrics"] = metrics_path
+        paths["mcap"] = write_mcap(self, out / "run.mcap")
+        for spec, path in zip(self.figures, plot_figures(self, out), strict=True):
+            paths[spec.name] = path
+        return paths
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with NumPy scalars and arrays turned into plain Python values."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        f = float(value)
+        return f if np.isfinite(f) else None
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
