@@ -214,20 +214,21 @@ class Scheduler:
         start_tick = self._tick
         wall0 = time.perf_counter()
         perf_ns = time.perf_counter_ns
+        plan = [(c.rate.period, c.phase, c.step, c.cost_ns) for c in comps]
         for done in range(1, n_ticks + 1):
             k = self._tick
             t = k * TICK
             if wall_clock:
                 deadline = wall0 + (k - start_tick) * TICK
                 lateness.append(_wait_until(deadline, spin_s))
-            for c in comps:
-                if k % c.rate.period == c.phase:
+            for period, phase, step, cost in plan:
+                if k % period == phase:
                     if profile:
                         t0 = perf_ns()
-                        c.step(k, t)
-                        c.cost_ns.append(perf_ns() - t0)
+                        step(k, t)
+                        cost.append(perf_ns() - t0)
                     else:
-                        c.step(k, t)
+                        step(k, t)
             self._tick = k + 1
             if done % progress_every == 0:
                 if on_progress is not None:

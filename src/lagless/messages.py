@@ -23,7 +23,7 @@ import math
 import struct
 import zlib
 from dataclasses import dataclass
-from typing import ClassVar, NamedTuple, Protocol, TypeVar
+from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar
 
 from lagless.errors import DecodeError
 
@@ -73,7 +73,7 @@ class Message(Protocol):
 
 
 _M = TypeVar("_M", bound=type)
-_TYPES: dict[int, type] = {}
+_TYPES: dict[int, Any] = {}
 
 
 def register_message(cls: _M) -> _M:
@@ -87,15 +87,15 @@ def register_message(cls: _M) -> _M:
     return cls
 
 
-def message_types() -> dict[int, type]:
+def message_types() -> dict[int, Any]:
     """The registered message types, by type id."""
     return dict(_TYPES)
 
 
 def _finite(values: tuple[float, ...], what: str) -> None:
-    for v in values:
-        if not math.isfinite(v):
-            raise DecodeError(f"{what} holds a non-finite number ({v})")
+    if not all(map(math.isfinite, values)):
+        bad = next(v for v in values if not math.isfinite(v))
+        raise DecodeError(f"{what} holds a non-finite number ({bad})")
 
 
 _VEC9 = struct.Struct("<9d")
@@ -248,9 +248,9 @@ def decode(data: bytes) -> Packet:
         raise DecodeError(f"packet is {n} bytes but its header declares {OVERHEAD + length}")
     end = HEADER_SIZE + length
     (crc,) = _TRAILER.unpack_from(data, end)
-    if zlib.crc32(memoryview(data)[:end]) != crc:
+    if zlib.crc32(data[:end]) != crc:
         raise DecodeError("CRC mismatch: the packet is corrupted")
     if not math.isfinite(send_time):
         raise DecodeError("send time is not finite")
-    message: Message = cls.from_payload(bytes(memoryview(data)[HEADER_SIZE:end]))
+    message: Message = cls.from_payload(data[HEADER_SIZE:end])
     return Packet(seq, send_time, message, n)

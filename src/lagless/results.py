@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from lagless.clock import RunTiming
+
 __all__ = ["FigureSpec", "Panel", "RunResult", "jsonable"]
 
 MetricValue = float | int | bool | str | None
@@ -49,6 +51,7 @@ class RunResult:
     metrics: named scalar results (documented in the README)
     figures: the figures to draw from ``series``
     topics: MCAP channel name → the series it carries (default: one ``/run`` channel)
+    timing: how the scheduler run went (with per-component costs when profiled)
     """
 
     scenario: str
@@ -60,12 +63,16 @@ class RunResult:
     metrics: dict[str, MetricValue]
     figures: tuple[FigureSpec, ...] = ()
     topics: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    timing: RunTiming | None = None
 
     def __post_init__(self) -> None:
         n = len(self.time)
         for name, values in self.series.items():
             if len(values) != n:
                 raise ValueError(f"series {name!r} has {len(values)} samples, time has {n}")
+        for spec in self.figures:
+            if not spec.name.replace("_", "").replace("-", "").isalnum():
+                raise ValueError(f"figure name {spec.name!r} must be letters, digits, '_' or '-'")
 
     def summary(self) -> dict[str, Any]:
         """Scenario, seed, config and metrics as plain JSON-able values."""
@@ -78,7 +85,7 @@ class RunResult:
 
     def to_json(self, indent: int | None = 2) -> str:
         """:meth:`summary` as JSON text."""
-        return json.dumps(self.summary(), indent=indent, sort_keys=False)
+        return json.dumps(self.summary(), indent=indent, default=str)
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``metrics.json``, ``run.mcap`` and the PNG figures into ``out_dir``.

@@ -1,0 +1,208 @@
+"""The ``lagless`` command line: list, params, run, demo, bench.
+
+Every error from bad input ends the program with exit status 2 and one line on stderr,
+``lagless: error: ...``, and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from rich.console import Console
+from rich.table import Table
+
+from lagless.config import apply_overrides, describe
+from lagless.errors import ConfigError, LaglessError
+from lagless.progress import progress_bar
+from lagless.results import RunResult, jsonable
+from lagless.scenarios import get_scenario, scenarios
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, without the usage text."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"lagless: error: {message} (see lagless --help)\n")
+
+
+def _nonnegative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value
+
+
+def _build_parser() -> _Parser:
+    parser = _Parser(prog="lagless", description="Model-mediated teleoperation under delay.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sub.add_parser("list", help="list the scenarios")
+
+    p = sub.add_parser("params", help="list a scenario's parameters, defaults and units")
+    p.add_argument("scenario")
+
+    r = sub.add_parser("run", help="run a scenario")
+    r.add_argument("scenario")
+    r.add_argument("--delay", type=_nonnegative, help="round-trip delay [s]")
+    r.add_argument("--duration", type=_nonnegative, help="simulated duration [s]")
+    r.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    r.add_argument("--out", type=Path, help="write metrics.json, run.json, run.mcap and figures here")
+    r.add_argument("--json", action="store_true", help="print the metrics as JSON on stdout")
+    r.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter")
+
+    d = sub.add_parser("demo", help="run direct at 0 s and 0.5 s delay and compare them")
+    d.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder (default runs/demo)")
+
+    b = sub.add_parser("bench", help="real-time factor and per-component cost")
+    b.add_argument("--duration", type=_nonnegative, default=5.0, help="simulated seconds per run (default 5)")
+    b.add_argument("--repeat", type=int, default=3, help="runs to take the median of (default 3)")
+    b.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
+    return parser
+
+
+def _check_writable(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".lagless-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"cannot write to --out {out}: {exc.strerror or exc}") from None
+
+
+def _configure(args: argparse.Namespace) -> tuple[Any, Any]:
+    scenario = get_scenario(args.scenario)
+    overrides = list(args.set)
+    if args.delay is not None:
+        overrides.append(f"delay={args.delay}")
+    if args.duration is not None:
+        overrides.append(f"duration={args.duration}")
+    return scenario, apply_overrides(scenario.default_config(), overrides)
+
+
+def _metrics_table(result: RunResult) -> Table:
+    table = Table(title=f"{result.scenario} (seed {result.seed})")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for name, value in result.metrics.items():
+        table.add_row(name, f"{value:.6g}" if isinstance(value, float) else str(value))
+    return table
+
+
+def _cmd_list(console: Console) -> None:
+    table = Table(title="scenarios")
+    table.add_column("name")
+    table.add_column("description")
+    for name, scenario in scenarios().items():
+        table.add_row(name, scenario.description)
+    console.print(table)
+
+
+def _cmd_params(console: Console, name: str) -> None:
+    scenario = get_scenario(name)
+    table = Table(title=f"parameters of {name} (set with --set NAME=VALUE)")
+    for column in ("name", "default", "unit", "valid", "meaning"):
+        table.add_column(column)
+    for info in describe(scenario.default_config()):
+        table.add_row(
+            info.name,
+            f"{info.default:g}" if isinstance(info.default, float) else str(info.default),
+            info.unit,
+            info.valid,
+            info.help,
+        )
+    console.print(table)
+
+
+def _cmd_run(console: Console, args: argparse.Namespace) -> None:
+    scenario, config = _configure(args)
+    if args.out is not None:
+        _check_writable(args.out)
+    with progress_bar(f"{scenario.name}") as update:
+        result = scenario.run(config, seed=args.seed, on_progress=update)
+    if args.out is not None:
+        paths = result.save(args.out)
+        # With --json, stdout carries only the JSON.
+        notes = Console(stderr=True) if args.json else console
+        notes.print(f"wrote {', '.join(str(p) for p in paths.values())}", highlight=False)
+    if args.json:
+        print(json.dumps(jsonable(result.metrics), indent=2))
+    else:
+        console.print(_metrics_table(result))
+
+
+def _cmd_demo(console: Console, out: Path) -> None:
+    from lagless.report import plot_comparison
+    from lagless.results import Panel
+
+    _check_writable(out)
+    scenario = get_scenario("direct")
+    results = []
+    for delay in (0.0, 0.5):
+        config = apply_overrides(scenario.default_config(), [f"delay={delay}"])
+        with progress_bar(f"direct, delay {delay} s") as update:
+            result = scenario.run(config, seed=0, on_progress=update)
+        folder = out / f"direct_delay_{delay:g}s"
+        result.save(folder)
+        results.append(result)
+        m = result.metrics
+        console.print(
+            f"direct at {delay:g} s round-trip delay: stable={m['stable']}, "
+            f"energy generated {m['energy_generated_J']:.3g} J, "
+            f"max operator force {m['max_operator_force_N']:.3g} N -> {folder}",
+            highlight=False,
+        )
+    figure = plot_comparison(
+        results,
+        ["0 s delay", "0.5 s delay"],
+        [
+            Panel(("operator_position[0]", "robot_position[0]"), "x, into the wall [m]"),
+            Panel(("display_force[0]",), "displayed force x [N]"),
+            Panel(("operator_energy",), "energy in [J]"),
+        ],
+        out / "direct_comparison.png",
+        "Direct teleoperation: no delay against 0.5 s round-trip delay",
+    )
+    console.print(f"figures: {figure} and the PNGs in each run folder", highlight=False)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    args = _build_parser().parse_args(argv)
+    console = Console()
+    try:
+        if args.command == "list":
+            _cmd_list(console)
+        elif args.command == "params":
+            _cmd_params(console, args.scenario)
+        elif args.command == "run":
+            _cmd_run(console, args)
+        elif args.command == "demo":
+            _cmd_demo(console, args.out)
+        elif args.command == "bench":
+            from lagless.bench import run_bench
+
+            if args.repeat < 1:
+                raise ConfigError(f"--repeat must be >= 1, got {args.repeat}")
+            run_bench(console, duration=args.duration, repeat=args.repeat, as_json=args.json)
+    except LaglessError as exc:
+        print(f"lagless: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lagless: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,99 @@
+"""The local side: the operator station.
+
+Read this file first. Every haptic tick the local side
+
+1. takes what the link has delivered and hands each packet to its *feedback* (for direct
+   teleoperation, the latest measured force; for model-mediated teleoperation, a local
+   environment model);
+2. asks the feedback for the force to display at the device's current position;
+3. sends the device state to the remote side as an :class:`OperatorCommand`, at the
+   command rate.
+
+The device itself is integrated by the scenario, because the operator's hand acts on it
+too. The local side never sees the remote side's objects: only decoded packets.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from lagless.clock import Rate
+from lagless.link import Endpoint
+from lagless.messages import OperatorCommand, Packet, RobotState
+from lagless.operators.device import HapticDevice
+
+__all__ = ["DirectFeedback", "Feedback", "LocalSide"]
+
+
+class Feedback(Protocol):
+    """Where the displayed force comes from."""
+
+    def on_packet(self, packet: Packet) -> None:
+        """Take one packet from the remote side."""
+        ...
+
+    def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The force to display [N] at device position [m] and velocity [m/s], time t [s]."""
+        ...
+
+
+class DirectFeedback:
+    """Direct force feedback: display the newest measured robot force, scaled.
+
+    force_scale: displayed force per measured force [-]
+    Packets that arrive out of order (older send time than the newest) are ignored; when
+    none arrive the last force is held.
+    """
+
+    def __init__(self, force_scale: float = 1.0) -> None:
+        self.force_scale = force_scale
+        self._newest = -np.inf
+        self._force = np.zeros(3)
+        self.robot_state: RobotState | None = None  # the newest state received
+
+    def on_packet(self, packet: Packet) -> None:
+        msg = packet.message
+        if isinstance(msg, RobotState) and packet.send_time > self._newest:
+            self._newest = packet.send_time
+            self._force = np.multiply(msg.force, self.force_scale)
+            self.robot_state = msg
+
+    def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        return self._force
+
+
+class LocalSide:
+    """The operator station: device, feedback, and the link endpoint.
+
+    device: the haptic device (its state is read here, integrated by the scenario)
+    endpoint: this side's end of the link
+    feedback: turns remote packets into the force to display
+    command_rate: how often the device state is sent
+    """
+
+    def __init__(
+        self, device: HapticDevice, endpoint: Endpoint, feedback: Feedback, command_rate: Rate
+    ) -> None:
+        self.device = device
+        self.endpoint = endpoint
+        self.feedback = feedback
+        self.command_rate = command_rate
+        self.motor_force = np.zeros(3)  # the force asked of the device this tick [N]
+
+    def step(self, tick: int, t: float) -> None:
+        """One haptic tick at time ``t`` [s]."""
+        for packet in self.endpoint.receive(t):
+            self.feedback.on_packet(packet)
+        device = self.device
+        self.motor_force = self.feedback.force(t, device.position, device.velocity)
+        if tick % self.command_rate.period == 0:
+            # The operator's force on the handle is estimated as the force the device
+            # resists it with (quasi-static: the handle's inertia is neglected).
+            command = OperatorCommand(
+                tuple(device.position.tolist()),  # type: ignore[arg-type]
+                tuple(device.velocity.tolist()),  # type: ignore[arg-type]
+                tuple(-f for f in device.force.tolist()),  # type: ignore[arg-type]
+            )
+            self.endpoint.send(command, t)

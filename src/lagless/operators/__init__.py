@@ -1,0 +1,16 @@
+"""The operator's side of the device: haptic device models and simulated operators."""
+
+from lagless.operators.device import DEVICE_PRESETS, DeviceParams, HapticDevice, device_preset
+from lagless.operators.human import OperatorParams, Phase, SimulatedOperator, WallTask, minimum_jerk
+
+__all__ = [
+    "DEVICE_PRESETS",
+    "DeviceParams",
+    "HapticDevice",
+    "OperatorParams",
+    "Phase",
+    "SimulatedOperator",
+    "WallTask",
+    "device_preset",
+    "minimum_jerk",
+]

@@ -1,0 +1,126 @@
+"""A haptic device model: a point mass with damping, force saturation and a workspace.
+
+The device's handle moves under the operator's hand force and the device's motor force.
+The motor force is saturated in magnitude (the device's peak force); the workspace is a
+box whose walls are mechanical stops. Integration is semi-implicit Euler at the haptic
+tick.
+
+Presets (approximate figures from the vendors' data sheets; apparent masses and damping
+are typical values, not measured):
+
+============  =========  ===========  ================  =========================
+preset        peak [N]   mass [kg]    workspace [m]     max stiffness [N/m]
+============  =========  ===========  ================  =========================
+``omni``      3.3        0.045        0.16 x 0.12 x 0.07  1260
+``omega6``    12.0       0.20         0.16 x 0.16 x 0.11  14500
+============  =========  ===========  ================  =========================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lagless.errors import ConfigError
+
+__all__ = ["DEVICE_PRESETS", "DeviceParams", "HapticDevice", "device_preset"]
+
+
+@dataclass(frozen=True)
+class DeviceParams:
+    """A haptic device's physical limits.
+
+    name: a readable name
+    mass: apparent moving mass at the handle [kg]
+    damping: viscous damping of the mechanism [N·s/m]
+    max_force: peak force; the motor force is scaled down to this magnitude [N]
+    workspace: half-extents of the box-shaped workspace around the device origin [m]
+    max_stiffness: the highest stable virtual stiffness the device renders [N/m]
+    """
+
+    name: str
+    mass: float
+    damping: float
+    max_force: float
+    workspace: tuple[float, float, float]
+    max_stiffness: float
+
+    def __post_init__(self) -> None:
+        if not self.mass > 0:
+            raise ConfigError(f"device mass must be > 0 kg, got {self.mass}")
+        if not self.damping >= 0:
+            raise ConfigError(f"device damping must be >= 0 N·s/m, got {self.damping}")
+        if not self.max_force > 0:
+            raise ConfigError(f"device max_force must be > 0 N, got {self.max_force}")
+        if len(self.workspace) != 3 or not all(w > 0 for w in self.workspace):
+            raise ConfigError(f"device workspace must be three half-extents > 0 m, got {self.workspace}")
+        if not self.max_stiffness > 0:
+            raise ConfigError(f"device max_stiffness must be > 0 N/m, got {self.max_stiffness}")
+
+
+DEVICE_PRESETS: dict[str, DeviceParams] = {
+    "omni": DeviceParams("PHANToM Omni", 0.045, 0.5, 3.3, (0.08, 0.06, 0.035), 1260.0),
+    "omega6": DeviceParams("Omega.6", 0.20, 1.0, 12.0, (0.08, 0.08, 0.055), 14500.0),
+}
+
+
+def device_preset(name: str) -> DeviceParams:
+    """The preset called ``name``; an unknown name is refused with the list of presets."""
+    try:
+        return DEVICE_PRESETS[name]
+    except KeyError:
+        raise ConfigError(f"unknown device {name!r}; presets: {', '.join(DEVICE_PRESETS)}") from None
+
+
+class HapticDevice:
+    """The state of a haptic device handle, integrated in place.
+
+    position: handle position in the device frame [m]
+    velocity: handle velocity [m/s]
+    force: the motor force last applied to the handle, after saturation [N]
+    """
+
+    def __init__(self, params: DeviceParams) -> None:
+        self.params = params
+        self.position = np.zeros(3)
+        self.velocity = np.zeros(3)
+        self.force = np.zeros(3)
+
+    def saturate(self, force: np.ndarray) -> np.ndarray:
+        """``force`` scaled down to the device's peak force; a non-finite force gives zero."""
+        norm = math.hypot(*force.tolist())
+        if not math.isfinite(norm):
+            return np.zeros(3)
+        if norm > self.params.max_force:
+            return force * (self.params.max_force / norm)
+        return force
+
+    def step_inplace(
+        self, dt: float, hand_force: np.ndarray, motor_force: np.ndarray, hand_mass: float = 0.0
+    ) -> None:
+        """Advance the handle by ``dt`` [s].
+
+        hand_force: force of the operator's hand on the handle [N]
+        motor_force: the force the device is asked to display [N]; it is saturated
+        hand_mass: mass of the hand moving rigidly with the handle [kg]
+        """
+        self.force = self.saturate(motor_force)
+        p = self.params
+        gain = dt / (p.mass + hand_mass)
+        keep = 1.0 - gain * p.damping
+        # Per axis in plain floats (this runs every haptic tick): semi-implicit Euler,
+        # v' = v (1 - dt b / m) + dt (F_hand + F_motor) / m, then x' = x + dt v'.
+        velocity = [
+            keep * v + gain * (h + f)
+            for v, h, f in zip(self.velocity.tolist(), hand_force.tolist(), self.force.tolist(), strict=True)
+        ]
+        position = [x + dt * v for x, v in zip(self.position.tolist(), velocity, strict=True)]
+        # The workspace walls are hard stops: clamp and kill the outward velocity.
+        for axis, limit in enumerate(p.workspace):
+            if abs(position[axis]) > limit:
+                position[axis] = math.copysign(limit, position[axis])
+                velocity[axis] = 0.0
+        self.velocity = np.array(velocity)
+        self.position = np.array(position)

@@ -1,0 +1,92 @@
+"""The remote side: the robot site.
+
+Read this file second. The remote side runs in two steps around each physics step:
+
+* :meth:`RemoteSide.control`, before the physics step: take what the link delivered,
+  keep the newest operator command, and drive the robot toward it;
+* :meth:`RemoteSide.sense`, after the physics step: read the robot's own sensors (joint
+  encoders, force/torque sensor) and send them back at the state rate.
+
+It touches the world only through its sensors and actuators.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lagless.clock import Rate
+from lagless.control import CartesianController
+from lagless.link import Endpoint
+from lagless.messages import OperatorCommand, RobotState
+from lagless.sensors import Encoders, ForceSensor
+from lagless.world import World
+
+__all__ = ["RemoteSide"]
+
+
+class RemoteSide:
+    """The robot site: command handling, the robot's controller and its sensors.
+
+    world: the simulated world; only its actuators are driven from here
+    endpoint: this side's end of the link
+    controller: the robot's Cartesian position controller
+    force_sensor, encoders: the robot's sensors
+    state_rate: how often the robot state is sent back
+    home: the tool position that the device origin maps to [m], world frame
+    position_scale: robot displacement per device displacement [-]
+    """
+
+    def __init__(
+        self,
+        world: World,
+        endpoint: Endpoint,
+        controller: CartesianController,
+        force_sensor: ForceSensor,
+        encoders: Encoders,
+        state_rate: Rate,
+        home: np.ndarray,
+        position_scale: float = 1.0,
+    ) -> None:
+        self.world = world
+        self.endpoint = endpoint
+        self.controller = controller
+        self.force_sensor = force_sensor
+        self.encoders = encoders
+        self.state_rate = state_rate
+        self.home = np.asarray(home, dtype=float)
+        self.position_scale = position_scale
+        self._home_xyz: list[float] = self.home.tolist()
+        self._newest = -np.inf
+        # Targets are kept as plain floats: they change every tick.
+        self.target_position: tuple[float, ...] = tuple(self.home.tolist())
+        self.target_velocity: tuple[float, ...] = (0.0, 0.0, 0.0)
+        self.position, self.velocity = encoders.read()
+        self.measured_force = np.zeros(3)
+
+    def control(self, tick: int, t: float) -> None:
+        """Before the physics step at ``t`` [s]: take commands, set actuator forces."""
+        for packet in self.endpoint.receive(t):
+            msg = packet.message
+            if isinstance(msg, OperatorCommand) and packet.send_time > self._newest:
+                self._newest = packet.send_time
+                scale = self.position_scale
+                self.target_position = tuple(
+                    h + scale * p for h, p in zip(self._home_xyz, msg.position, strict=True)
+                )
+                self.target_velocity = tuple(scale * v for v in msg.velocity)
+        force = self.controller.force(
+            self.target_position, self.target_velocity, self.position, self.velocity
+        )
+        self.world.apply_actuator_forces(force)
+
+    def sense(self, tick: int, t: float) -> None:
+        """After the physics step: read the sensors and, at the state rate, send them."""
+        self.position, self.velocity = self.encoders.read()
+        self.measured_force = self.force_sensor.read()
+        if tick % self.state_rate.period == 0:
+            state = RobotState(
+                tuple((self.position - self.home).tolist()),  # type: ignore[arg-type]
+                tuple(self.velocity.tolist()),  # type: ignore[arg-type]
+                tuple(self.measured_force.tolist()),  # type: ignore[arg-type]
+            )
+            self.endpoint.send(state, t + self.world.timestep)

@@ -1,0 +1,24 @@
+"""The registered scenarios, by name."""
+
+from __future__ import annotations
+
+from lagless.errors import ConfigError
+from lagless.scenarios.base import NONDETERMINISTIC_METRICS, ProgressFn, Scenario
+from lagless.scenarios.direct import DirectScenario
+
+__all__ = ["NONDETERMINISTIC_METRICS", "ProgressFn", "Scenario", "get_scenario", "scenarios"]
+
+
+def scenarios() -> dict[str, Scenario]:
+    """Every registered scenario, by name."""
+    found: list[Scenario] = [DirectScenario()]
+    return {s.name: s for s in found}
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name``; an unknown name is refused with the list of names."""
+    known = scenarios()
+    try:
+        return known[name]
+    except KeyError:
+        raise ConfigError(f"unknown scenario {name!r}; scenarios: {', '.join(known)}") from None

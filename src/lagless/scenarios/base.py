@@ -1,0 +1,40 @@
+"""What a scenario is: a named experiment with declared parameters that returns a result."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol
+
+from lagless.results import RunResult
+
+__all__ = ["NONDETERMINISTIC_METRICS", "ProgressFn", "Scenario"]
+
+ProgressFn = Callable[[float], None]
+"""Called during a run with the fraction done, in [0, 1]."""
+
+NONDETERMINISTIC_METRICS = frozenset({"real_time_factor", "wall_time_s"})
+"""Metrics that measure the machine, not the run: the only ones a seed does not fix."""
+
+
+class Scenario(Protocol):
+    """A registered experiment.
+
+    name: the name used on the command line
+    description: one line for ``lagless list``
+    """
+
+    name: str
+    description: str
+
+    def default_config(self) -> Any:
+        """The scenario's parameters at their defaults (a frozen dataclass)."""
+        ...
+
+    def run(
+        self, config: Any, *, seed: int = 0, on_progress: ProgressFn | None = None, profile: bool = False
+    ) -> RunResult:
+        """Run once with ``config``; every random draw follows from ``seed``.
+
+        profile: time every component call (kept in ``RunResult.timing``).
+        """
+        ...

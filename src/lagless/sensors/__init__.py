@@ -1,0 +1,10 @@
+"""The remote side's sensors: they read the world, as a real robot's sensors would.
+
+:class:`ForceSensor` measures the force on the tool (bias, noise, tare); :class:`Encoders`
+give the tool's position and velocity from quantised joint encoders.
+"""
+
+from lagless.sensors.encoders import Encoders
+from lagless.sensors.force import ForceSensor
+
+__all__ = ["Encoders", "ForceSensor"]

@@ -1,0 +1,114 @@
+import struct
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lagless.errors import DecodeError, LaglessError
+from lagless.messages import (
+    OVERHEAD,
+    PROTOCOL_VERSION,
+    ModelUpdate,
+    OperatorCommand,
+    RobotState,
+    decode,
+    encode,
+    message_types,
+)
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+vec3 = st.tuples(finite, finite, finite)
+messages = st.one_of(
+    st.builds(OperatorCommand, vec3, vec3, vec3, st.booleans()),
+    st.builds(RobotState, vec3, vec3, vec3),
+    st.builds(
+        ModelUpdate,
+        st.text(max_size=40),
+        st.integers(0, 2**32 - 1),
+        st.lists(finite, max_size=50).map(tuple),
+        st.binary(max_size=500),
+    ),
+)
+
+
+@given(messages, st.integers(0, 2**32 - 1), finite)
+def test_round_trip(message, seq, send_time):
+    data = encode(message, seq, send_time)
+    packet = decode(data)
+    assert packet.message == message
+    assert packet.seq == seq
+    assert packet.send_time == send_time
+    assert packet.size == len(data)
+
+
+def test_header_layout():
+    data = encode(RobotState((1.0, 2.0, 3.0), (0.0, 0.0, 0.0), (0.0, 0.0, -1.0)), 7, 0.25)
+    magic, version, type_id, seq, send_time, length = struct.unpack_from("<2sBBIdI", data)
+    assert (magic, version, type_id, seq, send_time, length) == (b"LL", PROTOCOL_VERSION, 2, 7, 0.25, 72)
+    assert len(data) == OVERHEAD + 72
+    assert set(message_types()) >= {1, 2, 3}
+
+
+def test_large_model_update():
+    blob = bytes(range(256)) * 4000
+    update = ModelUpdate("points", 5, tuple(float(i) for i in range(10000)), blob)
+    assert decode(encode(update, 1, 2.0)).message == update
+
+
+@given(st.binary(max_size=300))
+def test_garbage_raises_the_package_error(data):
+    try:
+        decode(data)
+    except DecodeError:
+        pass
+
+
+@given(messages, st.data())
+@settings(max_examples=200)
+def test_any_corruption_is_detected(message, data):
+    packet = bytearray(encode(message, 3, 1.5))
+    index = data.draw(st.integers(0, len(packet) - 1))
+    flip = data.draw(st.integers(1, 255))
+    packet[index] ^= flip
+    with pytest.raises(DecodeError):
+        decode(bytes(packet))
+
+
+@given(messages, st.data())
+def test_truncation_is_detected(message, data):
+    packet = encode(message, 3, 1.5)
+    cut = data.draw(st.integers(0, len(packet) - 1))
+    with pytest.raises(DecodeError):
+        decode(packet[:cut])
+
+
+def _with_header(data: bytes, **fields: int) -> bytes:
+    magic, version, type_id, seq, send_time, length = struct.unpack_from("<2sBBIdI", data)
+    values = {"version": version, "type_id": type_id, "length": length} | fields
+    head = struct.pack(
+        "<2sBBIdI", magic, values["version"], values["type_id"], seq, send_time, values["length"]
+    )
+    return head + data[len(head) :]
+
+
+def test_specific_rejections():
+    good = encode(RobotState((0.0,) * 3, (0.0,) * 3, (0.0,) * 3), 1, 0.0)
+    with pytest.raises(DecodeError, match="version"):
+        decode(_with_header(good, version=PROTOCOL_VERSION + 1))
+    with pytest.raises(DecodeError, match="unknown message type"):
+        decode(_with_header(good, type_id=250))
+    with pytest.raises(DecodeError, match="MAX_PAYLOAD"):
+        decode(_with_header(good, length=2**31))
+    with pytest.raises(DecodeError, match="declares"):
+        decode(good + b"extra")
+    with pytest.raises(DecodeError, match="magic"):
+        decode(b"XX" + good[2:])
+    assert issubclass(DecodeError, LaglessError) and issubclass(DecodeError, ValueError)
+
+
+def test_non_finite_values_are_refused():
+    bad = encode(RobotState((float("nan"), 0.0, 0.0), (0.0,) * 3, (0.0,) * 3), 1, 0.0)
+    with pytest.raises(DecodeError, match="non-finite"):
+        decode(bad)
+    with pytest.raises(DecodeError, match="send time"):
+        decode(encode(RobotState((0.0,) * 3, (0.0,) * 3, (0.0,) * 3), 1, float("inf")))
