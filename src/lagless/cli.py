@@ -42,6 +42,16 @@ def _nonnegative(text: str) -> float:
     return value
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
 def _build_parser() -> _Parser:
     parser = _Parser(prog="lagless", description="Model-mediated teleoperation under delay.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -55,7 +65,7 @@ def _build_parser() -> _Parser:
     r.add_argument("scenario")
     r.add_argument("--delay", type=_nonnegative, help="round-trip delay [s]")
     r.add_argument("--duration", type=_nonnegative, help="simulated duration [s]")
-    r.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    r.add_argument("--seed", type=_seed, default=0, help="seed of every random draw (default 0)")
     r.add_argument("--out", type=Path, help="write metrics.json, run.json, run.mcap and figures here")
     r.add_argument("--json", action="store_true", help="print the metrics as JSON on stdout")
     r.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter")
