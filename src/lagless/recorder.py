@@ -1,9 +1,8 @@
-"""Time-series storage for a run, filled one sample per call."""
+"""Time-series capture for a run: one flat row of numbers per sample."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
@@ -11,37 +10,40 @@ __all__ = ["Recorder"]
 
 
 class Recorder:
-    """Samples named probes into preallocated arrays.
+    """Samples a row function into named series.
 
     n: the most samples the run will take
-    probes: name → a function returning the value now (a number or a fixed-size array)
+    layout: series name → its width (1 gives a 1-D series, k > 1 an (N, k) series), in the
+        order the row lists them
+    row: returns the current values as one flat list of floats, ``sum(layout.values())`` long
+
+    One call and one list append per sample keeps the per-tick cost low; the rows become
+    arrays once, in :meth:`result`.
     """
 
-    def __init__(self, n: int, probes: dict[str, Callable[[], Any]]) -> None:
+    def __init__(self, n: int, layout: dict[str, int], row: Callable[[], list[float]]) -> None:
+        if any(width < 1 for width in layout.values()):
+            raise ValueError(f"every series needs a width >= 1, got {layout}")
         self.n = n
+        self.layout = dict(layout)
+        self._row = row
         self._time: list[float] = []
-        self._probes = list(probes.values())
-        self._names = list(probes)
-        # One row per sample, as plain lists: appending a list is cheaper per tick than
-        # writing into a NumPy array, and the rows become arrays once, at the end.
-        self._rows: list[list[Any]] = []
+        self._rows: list[list[float]] = []
 
     def sample(self, t: float) -> None:
-        """Store every probe's value at time ``t`` [s] (ignored once full)."""
-        if len(self._time) >= self.n:
-            return
-        self._time.append(t)
-        self._rows.append([_plain(probe()) for probe in self._probes])
+        """Store the row at time ``t`` [s] (ignored once ``n`` samples are stored)."""
+        if len(self._time) < self.n:
+            self._time.append(t)
+            self._rows.append(self._row())
 
     def result(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """The time stamps and series taken so far, one array per probe."""
-        columns = list(zip(*self._rows, strict=True)) if self._rows else [() for _ in self._names]
-        series = {
-            name: np.array(column, dtype=float) for name, column in zip(self._names, columns, strict=True)
-        }
+        """The time stamps [s] and the series taken so far."""
+        width = sum(self.layout.values())
+        table = np.array(self._rows, dtype=float).reshape(len(self._rows), width)
+        series: dict[str, np.ndarray] = {}
+        start = 0
+        for name, w in self.layout.items():
+            block = table[:, start : start + w]
+            series[name] = block[:, 0].copy() if w == 1 else block.copy()
+            start += w
         return np.array(self._time, dtype=float), series
-
-
-def _plain(value: Any) -> Any:
-    """A probe's value as a float or a list of floats (an array is copied)."""
-    return value.tolist() if isinstance(value, np.ndarray) else value

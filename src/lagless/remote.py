@@ -69,11 +69,10 @@ class RemoteSide:
             msg = packet.message
             if isinstance(msg, OperatorCommand) and packet.send_time > self._newest:
                 self._newest = packet.send_time
-                scale = self.position_scale
-                self.target_position = tuple(
-                    h + scale * p for h, p in zip(self._home_xyz, msg.position, strict=True)
-                )
-                self.target_velocity = tuple(scale * v for v in msg.velocity)
+                s = self.position_scale
+                (hx, hy, hz), (px, py, pz), (vx, vy, vz) = self._home_xyz, msg.position, msg.velocity
+                self.target_position = (hx + s * px, hy + s * py, hz + s * pz)
+                self.target_velocity = (s * vx, s * vy, s * vz)
         force = self.controller.force(
             self.target_position, self.target_velocity, self.position, self.velocity
         )

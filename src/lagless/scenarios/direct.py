@@ -141,21 +141,32 @@ class DirectScenario:
             world.step()
 
         n = ticks_for(config.duration)
-        home = world.home
-        recorder = Recorder(
-            n,
-            {
-                "operator_position": lambda: device.position,
-                "operator_velocity": lambda: device.velocity,
-                "hand_target": lambda: operator.target,
-                "hand_force": lambda: hand_force,
-                "display_force": lambda: device.force,
-                "robot_position": lambda: world.tool_position() - home,
-                "measured_force": lambda: remote.measured_force,
-                "contact_force": world.contact_force,
-                "phase": lambda: operator.phase,
-            },
-        )
+        layout = {
+            "operator_position": 3,
+            "operator_velocity": 3,
+            "hand_target": 3,
+            "hand_force": 3,
+            "display_force": 3,
+            "robot_position": 3,  # world frame while recording; made relative to home below
+            "measured_force": 3,
+            "contact_force": 3,
+            "phase": 1,
+        }
+
+        def row() -> list[float]:
+            return [
+                *device.position.tolist(),
+                *device.velocity.tolist(),
+                *operator.target.tolist(),
+                *hand_force.tolist(),
+                *device.force.tolist(),
+                *world.tool_position().tolist(),
+                *remote.measured_force.tolist(),
+                *world.contact_force().tolist(),
+                operator.phase,
+            ]
+
+        recorder = Recorder(n, layout, row)
 
         scheduler = Scheduler()
         scheduler.add("operator", "haptics", operate)
@@ -168,7 +179,9 @@ class DirectScenario:
 
         report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))
         timing = scheduler.run(n, on_progress=report, profile=profile)
-        result = self._result(config, seed, recorder, link, timing.sim_time_s, timing.wall_time_s)
+        t, series = recorder.result()
+        series["robot_position"] -= world.home
+        result = self._result(config, seed, t, series, link, timing.sim_time_s, timing.wall_time_s)
         result.timing = timing
         return result
 
@@ -176,12 +189,12 @@ class DirectScenario:
         self,
         config: DirectConfig,
         seed: int,
-        recorder: Recorder,
+        t: np.ndarray,
+        series: dict[str, np.ndarray],
         link: SimulatedLink,
         sim_time: float,
         wall_time: float,
     ) -> RunResult:
-        t, series = recorder.result()
         # The hand force of a tick acts while the handle moves at the tick's new velocity.
         energy = port_energy(series["hand_force"], series["operator_velocity"], TICK)
         series["operator_energy"] = energy
