@@ -75,6 +75,7 @@ def run_bench(console: Console, *, duration: float, repeat: int, as_json: bool) 
     """Measure and print; returns what was printed as a dict."""
     scenario = get_scenario("direct")
     config = apply_overrides(scenario.default_config(), [f"duration={duration}", "delay=0.5"])
+    scenario.run(config, seed=0)  # warm-up, not counted: first-run costs (caches, lazy imports)
     factors = [float(scenario.run(config, seed=i).metrics["real_time_factor"] or 0.0) for i in range(repeat)]
     profiled = scenario.run(config, seed=0, profile=True)
     assert profiled.timing is not None

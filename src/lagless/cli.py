@@ -75,7 +75,7 @@ def _build_parser() -> _Parser:
 
     b = sub.add_parser("bench", help="real-time factor and per-component cost")
     b.add_argument("--duration", type=_nonnegative, default=5.0, help="simulated seconds per run (default 5)")
-    b.add_argument("--repeat", type=int, default=3, help="runs to take the median of (default 3)")
+    b.add_argument("--repeat", type=int, default=5, help="runs to take the median of (default 5)")
     b.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     return parser
 

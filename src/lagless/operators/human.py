@@ -126,7 +126,17 @@ class SimulatedOperator:
         self._da = 0.0  # rates of the hand target [m/s]
         self._db = 0.0
         self._a0 = 0.0  # hand target at the start of the current move [m]
-        self.target = self._start.copy()
+        self._target: list[float] = self._start.tolist()
+
+    @property
+    def target(self) -> np.ndarray:
+        """The hand target now [m], device frame."""
+        return np.array(self._target)
+
+    @property
+    def target_xyz(self) -> list[float]:
+        """The hand target now [m], device frame, as three floats."""
+        return list(self._target)
 
     def perceived_force(self) -> float:
         """The normal force the operator feels now, as it was one reaction time ago [N]."""
@@ -193,7 +203,7 @@ class SimulatedOperator:
         target = [
             o + a * n + b * s for o, n, s in zip(self._start_xyz, self._n_xyz, self._s_xyz, strict=True)
         ]
-        self.target = np.array(target)
+        self._target = target
         return np.array(
             [
                 p.stiffness * (tx - x) + p.damping * (da * n + db * s - v)

@@ -54,7 +54,7 @@ class DirectConfig:
     )
     device: str = param("omega6", "-", "haptic device preset", choices=tuple(DEVICE_PRESETS))
     force_scale: float = param(1.0, "-", "displayed force per measured force", low=0.0, high=10.0)
-    wall_stiffness: float = param(3000.0, "N/m", "wall contact stiffness", low=10.0, high=1e6)
+    wall_stiffness: float = param(3000.0, "N/m", "wall contact stiffness", low=10.0, high=5e5)
     wall_damping: float = param(5.0, "N·s/m", "wall contact damping", low=0.0, high=1e4)
     wall_friction: float = param(0.3, "-", "wall Coulomb friction coefficient", low=0.0, high=2.0)
     wall_distance: float = param(
@@ -157,7 +157,7 @@ class DirectScenario:
             return [
                 *device.position.tolist(),
                 *device.velocity.tolist(),
-                *operator.target.tolist(),
+                *operator.target_xyz,
                 *hand_force.tolist(),
                 *device.force.tolist(),
                 *world.tool_position().tolist(),

@@ -41,6 +41,7 @@ class Encoders:
         self._inv_res = 1.0 / self.resolution
         self._h = world.timestep
         self._count_velocity = self.resolution / self._h  # [m/s] per count per step
+        self._home: list[float] = world.home.tolist()
 
     def counts(self) -> FloatArray:
         """The encoder counts of the x, y, z joints (3,) [-] (whole numbers, as floats)."""
@@ -61,6 +62,7 @@ class Encoders:
         bz = round((qz - h * vz) * inv)
         r = self.resolution
         cv = self._count_velocity
-        position: FloatArray = w.home + np.array((nx * r, ny * r, nz * r))
+        hx, hy, hz = self._home
+        position = np.array((hx + nx * r, hy + ny * r, hz + nz * r))
         velocity = np.array(((nx - bx) * cv, (ny - by) * cv, (nz - bz) * cv))
         return position, velocity
