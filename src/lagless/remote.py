@@ -63,6 +63,10 @@ class RemoteSide:
         self.position, self.velocity = encoders.read()
         self.measured_force = np.zeros(3)
 
+    def calibrate(self) -> None:
+        """Tare the force sensor; call it with the robot at rest in free space."""
+        self.force_sensor.tare()
+
     def control(self, tick: int, t: float) -> None:
         """Before the physics step at ``t`` [s]: take commands, set actuator forces."""
         for packet in self.endpoint.receive(t):

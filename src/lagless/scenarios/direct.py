@@ -125,7 +125,7 @@ class DirectScenario:
             Rate.from_hz(config.state_rate),
             world.home,
         )
-        remote.force_sensor.tare()
+        remote.calibrate()
 
         hand_force = np.zeros(3)
         hand_mass = config.operator.hand_mass
