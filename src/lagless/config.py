@@ -14,7 +14,16 @@ from typing import Any, NamedTuple, TypeVar
 
 from lagless.errors import ConfigError
 
-__all__ = ["ParamInfo", "apply_overrides", "as_dict", "check", "describe", "group", "param"]
+__all__ = [
+    "ParamInfo",
+    "apply_overrides",
+    "as_dict",
+    "check",
+    "check_range",
+    "describe",
+    "group",
+    "param",
+]
 
 _C = TypeVar("_C")
 
@@ -31,6 +40,14 @@ def param(
     """A dataclass field with its unit, meaning and valid range (inclusive) or choices."""
     meta = {"unit": unit, "help": help, "low": low, "high": high, "choices": tuple(choices or ())}
     return dataclasses.field(default=default, metadata=meta)
+
+
+def check_range(name: str, value: float, low: float, high: float, *, low_open: bool = False) -> None:
+    """Raise :class:`ConfigError` unless ``value`` is finite and in [low, high] (or (low, high])."""
+    ok = math.isfinite(value) and (value > low if low_open else value >= low) and value <= high
+    if not ok:
+        bracket = "(" if low_open else "["
+        raise ConfigError(f"{name} must be in {bracket}{low:g}, {high:g}], got {value!r}")
 
 
 def group(kind: type) -> Any:

@@ -8,7 +8,6 @@ plain float arithmetic on three axes: it costs a few microseconds and never retu
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import cast
@@ -16,18 +15,12 @@ from typing import cast
 import numpy as np
 import numpy.typing as npt
 
+from lagless.config import check_range
 from lagless.errors import ConfigError
 
 __all__ = ["CartesianController", "CartesianGains"]
 
 FloatArray = npt.NDArray[np.float64]
-
-
-def _check(name: str, value: float, low: float, high: float, *, low_open: bool = False) -> None:
-    ok = math.isfinite(value) and (value > low if low_open else value >= low) and value <= high
-    if not ok:
-        bracket = "(" if low_open else "["
-        raise ConfigError(f"{name} must be in {bracket}{low:g}, {high:g}], got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -49,11 +42,11 @@ class CartesianGains:
     gravity: float = 9.81
 
     def __post_init__(self) -> None:
-        _check("stiffness [N/m]", self.stiffness, 0.0, 1e7)
-        _check("damping [N·s/m]", self.damping, 0.0, 1e5)
-        _check("mass [kg]", self.mass, 0.0, 1e3)
-        _check("force_limit [N]", self.force_limit, 0.0, 1e5, low_open=True)
-        _check("gravity [m/s^2]", self.gravity, 0.0, 100.0)
+        check_range("stiffness [N/m]", self.stiffness, 0.0, 1e7)
+        check_range("damping [N·s/m]", self.damping, 0.0, 1e5)
+        check_range("mass [kg]", self.mass, 0.0, 1e3)
+        check_range("force_limit [N]", self.force_limit, 0.0, 1e5, low_open=True)
+        check_range("gravity [m/s^2]", self.gravity, 0.0, 100.0)
 
 
 def _xyz(v: npt.ArrayLike, what: str) -> tuple[float, float, float]:

@@ -187,27 +187,7 @@ class Channel:
         limit = t + _EPS
         if not heap or heap[0][0] > limit:
             return []
-        # The bookkeeping of _pop_due, inlined: this runs for every packet delivered.
-        st = self.stats
-        latencies = st.latencies
-        by_second = st.delivered_bytes_by_second
-        out: list[bytes] = []
-        n_bytes = 0
-        while heap and heap[0][0] <= limit:
-            arrival, _, data, sent, copy = heappop(heap)
-            n = len(data)
-            n_bytes += n
-            if copy:
-                st.delivered_duplicates += 1
-            latencies.append(arrival - sent)
-            k = int(arrival + _EPS)
-            if k >= len(by_second):
-                by_second.extend([0] * (k + 1 - len(by_second)))
-            by_second[k] += n
-            out.append(data)
-        st.delivered_packets += len(out)
-        st.delivered_bytes += n_bytes
-        return out
+        return [entry[2] for entry in self._pop_due(limit)]
 
     def deliver_timed(self, t: float) -> list[tuple[float, bytes]]:
         """Like :meth:`deliver`, with each packet's exact arrival time [s]."""

@@ -75,21 +75,17 @@ class ForceSensor:
         self._next += 1
         return sample
 
-    def _sample(self) -> FloatArray:
-        """One reading before the tare: raw + bias + noise."""
+    def _reading(self, offset: FloatArray) -> FloatArray:
+        """The raw force plus ``offset`` plus noise (3,) [N]."""
         f = self._world.tool_force_raw()
-        f += self.bias
+        f += offset
         if self.noise_std > 0.0:
             f += self._draw_noise()
         return f
 
     def read(self) -> FloatArray:
         """The measured force on the tool (3,) [N], world frame, minus the tare offset."""
-        f = self._world.tool_force_raw()
-        f += self._offset
-        if self.noise_std > 0.0:
-            f += self._draw_noise()
-        return f
+        return self._reading(self._offset)
 
     def tare(self, samples: int = 1) -> None:
         """Remember the current reading as zero (changes the sensor's state).
@@ -102,7 +98,7 @@ class ForceSensor:
             raise ConfigError(f"samples must be a whole number in [1, 100000], got {samples!r}")
         total = np.zeros(3)
         for _ in range(samples):
-            total += self._sample()
+            total += self._reading(self.bias)
         self._tare = total / samples
         self._offset = self.bias - self._tare
 

@@ -14,6 +14,7 @@ from importlib import resources
 import mujoco
 
 from lagless.clock import TICK
+from lagless.config import check_range
 from lagless.errors import ConfigError
 from lagless.world.world import World
 
@@ -47,13 +48,6 @@ _WALL_Z = (0.0, 0.6)  # wall span along z [m]
 _SOLIMP_WIDTH = 0.001  # unused with dmin == dmax, but must be positive [m]
 
 
-def _check(name: str, value: float, low: float, high: float, *, low_open: bool = False) -> None:
-    ok = math.isfinite(value) and (value > low if low_open else value >= low) and value <= high
-    if not ok:
-        bracket = "(" if low_open else "["
-        raise ConfigError(f"{name} must be in {bracket}{low:g}, {high:g}], got {value!r}")
-
-
 @dataclass(frozen=True)
 class WallParams:
     """The wall scene's physical parameters.
@@ -80,12 +74,12 @@ class WallParams:
     timestep: float = 0.001
 
     def __post_init__(self) -> None:
-        _check("stiffness [N/m]", self.stiffness, 0.0, 1e6, low_open=True)
-        _check("damping [N·s/m]", self.damping, 0.0, 1e4)
-        _check("friction [-]", self.friction, 0.0, 10.0)
-        _check("tool_radius [m]", self.tool_radius, 0.0, 0.05, low_open=True)
-        _check("tool_mass [kg]", self.tool_mass, 1e-3, 100.0)
-        _check("force_limit [N]", self.force_limit, 0.0, 1e4, low_open=True)
+        check_range("stiffness [N/m]", self.stiffness, 0.0, 1e6, low_open=True)
+        check_range("damping [N·s/m]", self.damping, 0.0, 1e4)
+        check_range("friction [-]", self.friction, 0.0, 10.0)
+        check_range("tool_radius [m]", self.tool_radius, 0.0, 0.05, low_open=True)
+        check_range("tool_mass [kg]", self.tool_mass, 1e-3, 100.0)
+        check_range("force_limit [N]", self.force_limit, 0.0, 1e4, low_open=True)
         # the sphere must start clear of the wall and be able to reach it
         reach = self.tool_radius + JOINT_RANGE
         wd = self.wall_distance
@@ -110,10 +104,10 @@ def contact_solref(
     Returns ``solref = (-k_ref, -b_ref)`` (MuJoCo's direct stiffness/damping form) and
     ``solimp = (d, d, width, 0.5, 2)`` (dmin = dmax = d, so d does not vary with penetration).
     """
-    _check("stiffness [N/m]", stiffness, 0.0, math.inf, low_open=True)
-    _check("damping [N·s/m]", damping, 0.0, math.inf)
-    _check("effective_mass [kg]", effective_mass, 0.0, math.inf, low_open=True)
-    _check("impedance [-]", impedance, 1e-4, 0.9999)
+    check_range("stiffness [N/m]", stiffness, 0.0, math.inf, low_open=True)
+    check_range("damping [N·s/m]", damping, 0.0, math.inf)
+    check_range("effective_mass [kg]", effective_mass, 0.0, math.inf, low_open=True)
+    check_range("impedance [-]", impedance, 1e-4, 0.9999)
     # MuJoCo, negative solref: b = b_ref / dmax and k = k_ref * d / dmax**2, so with
     # dmin = dmax = d the reference acceleration is a_ref = -(b_ref v + k_ref r) / d, r the
     # signed distance (negative in penetration). The regulariser is R = (1 - d) / d * A, and
