@@ -73,11 +73,13 @@ class StereoCameraModel:
         u, v = np.meshgrid(np.arange(self.width, dtype=float), np.arange(self.height, dtype=float))
         rays = np.stack(((u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones_like(u)), axis=-1)
         rays = rays.reshape(-1, 3) @ self.rotation.T
-        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+        unit: np.ndarray = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+        return unit
 
     def to_camera(self, points: np.ndarray) -> np.ndarray:
         """World points (N, 3) [m] in the camera frame (N, 3) [m]."""
-        return (np.asarray(points, dtype=float) - np.asarray(self.position)) @ self.rotation
+        local: np.ndarray = (np.asarray(points, dtype=float) - np.asarray(self.position)) @ self.rotation
+        return local
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixel coordinates (N, 2) [px] and depths (N,) [m] of world points (N, 3).
@@ -96,7 +98,8 @@ class StereoCameraModel:
         z = self.fx * self.baseline / d
         x = (np.asarray(u, dtype=float) - self.cx) / self.fx * z
         y = (np.asarray(v, dtype=float) - self.cy) / self.fy * z
-        return np.column_stack((x, y, z)) @ self.rotation.T + np.asarray(self.position)
+        world: np.ndarray = np.column_stack((x, y, z)) @ self.rotation.T + np.asarray(self.position)
+        return world
 
     def disparity_of_depth(self, depth: np.ndarray) -> np.ndarray:
         """Disparity [px] of points at ``depth`` [m] along the optical axis."""
