@@ -11,6 +11,7 @@ from lagless.messages import (
     ModelUpdate,
     OperatorCommand,
     RobotState,
+    TaskCommand,
     decode,
     encode,
     message_types,
@@ -21,6 +22,7 @@ vec3 = st.tuples(finite, finite, finite)
 messages = st.one_of(
     st.builds(OperatorCommand, vec3, vec3, vec3, st.booleans()),
     st.builds(RobotState, vec3, vec3, vec3),
+    st.builds(TaskCommand, vec3, vec3, st.booleans()),
     st.builds(
         ModelUpdate,
         st.text(max_size=40),
@@ -46,7 +48,7 @@ def test_header_layout():
     magic, version, type_id, seq, send_time, length = struct.unpack_from("<2sBBIdI", data)
     assert (magic, version, type_id, seq, send_time, length) == (b"LL", PROTOCOL_VERSION, 2, 7, 0.25, 72)
     assert len(data) == OVERHEAD + 72
-    assert set(message_types()) >= {1, 2, 3}
+    assert set(message_types()) >= {1, 2, 3, 4}
 
 
 def test_large_model_update():

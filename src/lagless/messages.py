@@ -41,6 +41,7 @@ __all__ = [
     "OperatorCommand",
     "Packet",
     "RobotState",
+    "TaskCommand",
     "Vec3",
     "decode",
     "encode",
@@ -162,6 +163,37 @@ class RobotState:
         v = _VEC9.unpack(payload)
         _finite(v, "RobotState")
         return cls((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]))
+
+
+_TASK = struct.Struct("<6d?")
+
+
+@register_message
+@dataclass(slots=True)
+class TaskCommand:
+    """The operator's task, sent local → remote in model-mediated teleoperation.
+
+    position: x_task, where the operator wants the slave: the proxy on the model [m]
+    force: F_task, the force the operator applies against the model [N]
+    in_contact: the operator is touching the model (the proxy is constrained)
+    """
+
+    TYPE_ID: ClassVar[int] = 4
+
+    position: Vec3
+    force: Vec3
+    in_contact: bool = False
+
+    def payload(self) -> bytes:
+        return _TASK.pack(*self.position, *self.force, self.in_contact)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> TaskCommand:
+        if len(payload) != _TASK.size:
+            raise DecodeError(f"TaskCommand payload is {len(payload)} bytes, expected {_TASK.size}")
+        v = _TASK.unpack(payload)
+        _finite(v[:6], "TaskCommand")
+        return cls((v[0], v[1], v[2]), (v[3], v[4], v[5]), bool(v[6]))
 
 
 _UPDATE_HEAD = struct.Struct("<BII")  # name length, revision, number of float64 values

@@ -1,0 +1,62 @@
+"""Hybrid force/position task execution (vision-augmented MMT paper, Sec. V-D).
+
+Against the model plane with inward normal ``n``, the slave is force controlled along
+``n`` and position controlled tangent to the plane, eq. (4)::
+
+    F_s = n |F_task| + (I - n nᵀ) (K_p (x_task - x_s) - K_v v_s)
+
+With no model, or while the operator is not touching the model, it is position controlled
+in every direction: ``F_s = K_p (x_task - x_s) - K_v v_s``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lagless.config import check, param
+
+__all__ = ["HybridGains", "hybrid_force"]
+
+
+@dataclass(frozen=True)
+class HybridGains:
+    """Gains and limit of the hybrid controller."""
+
+    stiffness: float = param(600.0, "N/m", "position gain K_p tangent to the model plane", low=0.0, high=1e5)
+    damping: float = param(25.0, "N·s/m", "velocity gain K_v", low=0.0, high=1e4)
+    force_limit: float = param(15.0, "N", "largest commanded force magnitude", low=0.01, high=1e4)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+def hybrid_force(
+    gains: HybridGains,
+    task_position: np.ndarray,
+    task_force: np.ndarray,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    normal: np.ndarray | None,
+) -> np.ndarray:
+    """The force the slave applies [N], eq. (4), bounded by ``gains.force_limit``.
+
+    task_position: x_task [m]; task_force: F_task, the operator's force [N];
+    position, velocity: the slave's measured x_s [m] and v_s [m/s];
+    normal: the model's inward unit normal n_s, or None for pure position control.
+    Any non-finite input gives zero force.
+    """
+    position_term = gains.stiffness * (task_position - position) - gains.damping * velocity
+    if normal is None:
+        force = position_term
+    else:
+        n = normal / np.linalg.norm(normal)
+        tangential = position_term - n * (n @ position_term)  # (I - n nᵀ) (...)
+        force = n * np.linalg.norm(task_force) + tangential
+    magnitude = float(np.linalg.norm(force))
+    if not np.isfinite(magnitude):
+        return np.zeros_like(position_term)
+    if magnitude > gains.force_limit:
+        force = force * (gains.force_limit / magnitude)
+    return np.asarray(force, dtype=float)
