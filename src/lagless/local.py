@@ -4,10 +4,11 @@ Read this file first. Every haptic tick the local side
 
 1. takes what the link has delivered and hands each packet to its *feedback* (for direct
    teleoperation, the latest measured force; for model-mediated teleoperation, a local
-   environment model);
+   environment model: see ``lagless.models``);
 2. asks the feedback for the force to display at the device's current position;
-3. sends the device state to the remote side as an :class:`OperatorCommand`, at the
-   command rate.
+3. at the command rate, sends the feedback's command to the remote side: the device
+   state (:class:`OperatorCommand`) for direct teleoperation, the estimated task
+   (:class:`~lagless.messages.TaskCommand`) for model-mediated teleoperation.
 
 The device itself is integrated by the scenario, because the operator's hand acts on it
 too. The local side never sees the remote side's objects: only decoded packets.
@@ -21,14 +22,14 @@ import numpy as np
 
 from lagless.clock import Rate
 from lagless.link import Endpoint
-from lagless.messages import OperatorCommand, Packet, RobotState
+from lagless.messages import Message, OperatorCommand, Packet, RobotState
 from lagless.operators.device import HapticDevice
 
 __all__ = ["DirectFeedback", "Feedback", "LocalSide"]
 
 
 class Feedback(Protocol):
-    """Where the displayed force comes from."""
+    """Where the displayed force comes from, and what the remote side is told."""
 
     def on_packet(self, packet: Packet) -> None:
         """Take one packet from the remote side."""
@@ -36,6 +37,10 @@ class Feedback(Protocol):
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """The force to display [N] at device position [m] and velocity [m/s], time t [s]."""
+        ...
+
+    def command(self, device: HapticDevice) -> Message:
+        """The message for the remote side, given the device after this tick's force."""
         ...
 
 
@@ -63,6 +68,15 @@ class DirectFeedback:
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         return self._force
 
+    def command(self, device: HapticDevice) -> Message:
+        # The operator's force on the handle is estimated as the force the device resists
+        # it with (quasi-static: the handle's inertia is neglected).
+        return OperatorCommand(
+            tuple(device.position.tolist()),  # type: ignore[arg-type]
+            tuple(device.velocity.tolist()),  # type: ignore[arg-type]
+            tuple(-f for f in device.force.tolist()),  # type: ignore[arg-type]
+        )
+
 
 class LocalSide:
     """The operator station: device, feedback, and the link endpoint.
@@ -89,11 +103,4 @@ class LocalSide:
         device = self.device
         self.motor_force = self.feedback.force(t, device.position, device.velocity)
         if tick % self.command_rate.period == 0:
-            # The operator's force on the handle is estimated as the force the device
-            # resists it with (quasi-static: the handle's inertia is neglected).
-            command = OperatorCommand(
-                tuple(device.position.tolist()),  # type: ignore[arg-type]
-                tuple(device.velocity.tolist()),  # type: ignore[arg-type]
-                tuple(-f for f in device.force.tolist()),  # type: ignore[arg-type]
-            )
-            self.endpoint.send(command, t)
+            self.endpoint.send(self.feedback.command(device), t)

@@ -1,0 +1,82 @@
+"""The local plane model of the vision-augmented MMT paper, its update message, and its
+rendering and task estimation on the local side (Sec. V-B and V-C).
+
+A plane update is a :class:`~lagless.messages.ModelUpdate` named ``"plane"`` whose values
+are ``(p_x, p_y, p_z, n_x, n_y, n_z)``: a point on the plane [m] and the unit normal
+pointing into the surface, world (task) frame. An update with no values withdraws the
+model: the local side renders free space.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lagless.messages import Message, ModelUpdate, Packet, TaskCommand
+from lagless.operators.device import HapticDevice
+from lagless.rendering import PlaneProxy
+
+__all__ = ["PLANE_MODEL", "PlaneFeedback", "parse_plane_update", "plane_update"]
+
+PLANE_MODEL = "plane"
+
+
+def plane_update(revision: int, point: np.ndarray | None, normal: np.ndarray | None) -> ModelUpdate:
+    """The update message for the plane through ``point`` [m] with inward ``normal``
+    (3-vectors), or, with either None, the message that withdraws the model."""
+    if point is None or normal is None:
+        return ModelUpdate(PLANE_MODEL, revision)
+    values = (*np.asarray(point, dtype=float).tolist(), *np.asarray(normal, dtype=float).tolist())
+    return ModelUpdate(PLANE_MODEL, revision, tuple(values))
+
+
+def parse_plane_update(update: ModelUpdate) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(point, normal)`` of a plane update, or None if it withdraws the model or is not
+    a well-formed plane (wrong name or number of values, zero normal)."""
+    if update.model != PLANE_MODEL or len(update.values) != 6:
+        return None
+    point = np.array(update.values[:3])
+    normal = np.array(update.values[3:])
+    norm = float(np.linalg.norm(normal))
+    if not norm > 1e-9:
+        return None
+    return point, normal / norm
+
+
+class PlaneFeedback:
+    """Renders the newest plane model with a proxy and estimates the operator's task.
+
+    stiffness: proxy stiffness K of eq. (3) [N/m]
+    The task (Sec. V-C) is ``x_task`` = the proxy and ``F_task`` = the force the operator
+    applies to the model, estimated as the negated displayed force (quasi-static: the
+    handle's inertia is neglected). Updates older than the newest revision are ignored.
+    """
+
+    def __init__(self, stiffness: float) -> None:
+        self.proxy = PlaneProxy(stiffness)
+        self.revision = -1
+        self._proxy_position = np.zeros(3)
+        self._in_contact = False
+
+    def on_packet(self, packet: Packet) -> None:
+        msg = packet.message
+        if not isinstance(msg, ModelUpdate) or msg.model != PLANE_MODEL or msg.revision <= self.revision:
+            return
+        self.revision = msg.revision
+        plane = parse_plane_update(msg)
+        if plane is None:
+            self.proxy.clear_model()
+        else:
+            self.proxy.set_model(*plane)  # eq. (2): p_m = p_s, n_m = n_s
+
+    def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        state = self.proxy.render(position)
+        self._proxy_position = state.proxy
+        self._in_contact = state.in_contact
+        return state.force
+
+    def command(self, device: HapticDevice) -> Message:
+        return TaskCommand(
+            tuple(self._proxy_position.tolist()),  # type: ignore[arg-type]
+            tuple(-f for f in device.force.tolist()),  # type: ignore[arg-type]
+            self._in_contact,
+        )
