@@ -26,7 +26,7 @@ def make_sides():
         world,
         link.remote,
         CartesianController(CartesianGains(force_limit=20.0)),
-        ForceSensor(world, 0.0, np.random.default_rng(1)),
+        ForceSensor(world.tool_force_raw, 0.0, np.random.default_rng(1)),
         Encoders(world),
         Rate(1),
         world.home,

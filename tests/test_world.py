@@ -169,7 +169,7 @@ def test_effective_mass_is_the_normal_rows_mass() -> None:
 def test_wall_stiffness_matches_the_parameter(stiffness: float) -> None:
     params = WallParams(stiffness=stiffness)
     w = build_wall_world(params)
-    sensor = ForceSensor(w, 0.0, np.random.default_rng(0))
+    sensor = ForceSensor(w.tool_force_raw, 0.0, np.random.default_rng(0))
     sensor.tare()
     ctrl = CartesianController(CartesianGains(mass=params.tool_mass))
     _place(w, (params.wall_distance - params.tool_radius - 0.001, 0.0, 0.0))
@@ -188,7 +188,7 @@ def test_wall_stiffness_matches_the_parameter(stiffness: float) -> None:
 def test_force_sign_contact_force_and_contacts_agree() -> None:
     params = WallParams()
     w = build_wall_world(params)
-    sensor = ForceSensor(w, 0.0, np.random.default_rng(0))
+    sensor = ForceSensor(w.tool_force_raw, 0.0, np.random.default_rng(0))
     sensor.tare()
     ctrl = CartesianController(CartesianGains())
     _place(w, (params.wall_distance - params.tool_radius, 0.0, 0.0))
@@ -211,7 +211,7 @@ def test_force_sign_contact_force_and_contacts_agree() -> None:
 def test_tare_removes_the_weight() -> None:
     params = WallParams(tool_mass=0.8)
     w = build_wall_world(params)
-    sensor = ForceSensor(w, 0.0, np.random.default_rng(0), bias=(0.1, -0.2, 0.3))
+    sensor = ForceSensor(w.tool_force_raw, 0.0, np.random.default_rng(0), bias=(0.1, -0.2, 0.3))
     np.testing.assert_allclose(sensor.read(), (0.1, -0.2, 0.3 - 0.8 * G), atol=1e-9)
     sensor.tare()
     np.testing.assert_allclose(sensor.read(), 0.0, atol=1e-12)
@@ -225,7 +225,7 @@ def test_tare_removes_the_weight() -> None:
 
 def test_noise_has_the_configured_std_and_is_seeded() -> None:
     w = build_wall_world()
-    sensors = [ForceSensor(w, 0.5, np.random.default_rng(42)) for _ in range(2)]
+    sensors = [ForceSensor(w.tool_force_raw, 0.5, np.random.default_rng(42)) for _ in range(2)]
     a = np.array([sensors[0].read() for _ in range(20_000)])
     b = np.array([sensors[1].read() for _ in range(20_000)])
     np.testing.assert_array_equal(a, b)
@@ -234,9 +234,9 @@ def test_noise_has_the_configured_std_and_is_seeded() -> None:
     sensors[0].tare(samples=10_000)
     assert np.all(np.abs(sensors[0].tare_offset - (0.0, 0.0, -0.5 * G)) < 0.03)
     with pytest.raises(ConfigError, match="noise_std"):
-        ForceSensor(w, -1.0, np.random.default_rng(0))
+        ForceSensor(w.tool_force_raw, -1.0, np.random.default_rng(0))
     with pytest.raises(ConfigError, match="bias"):
-        ForceSensor(w, 0.0, np.random.default_rng(0), bias=(1.0, 2.0))
+        ForceSensor(w.tool_force_raw, 0.0, np.random.default_rng(0), bias=(1.0, 2.0))
 
 
 # --- actuators and controller -------------------------------------------------------------
@@ -292,7 +292,7 @@ def test_controller_output_is_bounded_and_never_nan(
 def test_sliding_friction_is_mu_times_normal_and_sticking_holds() -> None:
     params = WallParams(friction=0.3)
     w = build_wall_world(params)
-    sensor = ForceSensor(w, 0.0, np.random.default_rng(0))
+    sensor = ForceSensor(w.tool_force_raw, 0.0, np.random.default_rng(0))
     sensor.tare()
     ctrl = CartesianController(CartesianGains())
     _place(w, (params.wall_distance - params.tool_radius, -0.05, 0.0))
@@ -351,7 +351,7 @@ def test_encoders_quantise_position_and_difference_it() -> None:
 
 def _trajectory(seed: int) -> np.ndarray:
     w = build_wall_world()
-    sensor = ForceSensor(w, 0.05, np.random.default_rng(seed))
+    sensor = ForceSensor(w.tool_force_raw, 0.05, np.random.default_rng(seed))
     enc = Encoders(w)
     ctrl = CartesianController(CartesianGains())
     rng = np.random.default_rng(seed)

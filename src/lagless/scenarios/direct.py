@@ -120,7 +120,7 @@ class DirectScenario:
             world,
             link.remote,
             CartesianController(gains),
-            ForceSensor(world, config.force_noise, sensor_rng),
+            ForceSensor(world.tool_force_raw, config.force_noise, sensor_rng),
             Encoders(world, config.encoder_resolution),
             Rate.from_hz(config.state_rate),
             world.home,

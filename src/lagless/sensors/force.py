@@ -8,13 +8,12 @@ passed in, so a seeded run is reproducible.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from lagless.errors import ConfigError
-from lagless.world.world import World
 
 __all__ = ["ForceSensor"]
 
@@ -25,13 +24,15 @@ _BLOCK = 1024
 class ForceSensor:
     """The force on the tool as the remote side measures it, world frame [N].
 
-    world: the world to read; noise_std: standard deviation of the Gaussian noise added to each
-    axis of each reading [N] (0 for none: then the generator is not drawn from); rng: the noise
-    source; bias: a constant offset added to every reading (3,) [N].
+    read_raw: returns the true force on the tool (3,) [N], world frame, for example
+    ``World.tool_force_raw`` or ``ArmWorld.tip_force_raw``; noise_std: standard deviation of
+    the Gaussian noise added to each axis of each reading [N] (0 for none: then the generator
+    is not drawn from); rng: the noise source; bias: a constant offset added to every
+    reading (3,) [N].
 
-    A reading is ``world.tool_force_raw() + bias + noise - tare_offset``: the force the tool's
-    surroundings exert on it (contact, its weight, its d'Alembert inertia; see
-    :meth:`World.tool_wrench_raw`), evaluated at the start of the last physics step. Pressing
+    A reading is ``read_raw() + bias + noise - tare_offset``. For the wall world that is the
+    force the tool's surroundings exert on it (contact, its weight, its d'Alembert inertia;
+    see :meth:`World.tool_wrench_raw`), evaluated at the start of the last physics step. Pressing
     the tool into a wall in +x reads a force in -x. Until :meth:`tare`, the tool's weight
     shows as ``(0, 0, -m g)``. A freshly built or reset world holds the tool at rest, so a
     tare straight after construction removes exactly the weight.
@@ -39,7 +40,7 @@ class ForceSensor:
 
     def __init__(
         self,
-        world: World,
+        read_raw: Callable[[], FloatArray],
         noise_std: float,
         rng: np.random.Generator,
         bias: Sequence[float] = (0.0, 0.0, 0.0),
@@ -49,7 +50,7 @@ class ForceSensor:
         b = np.array(bias, dtype=float)
         if b.shape != (3,) or not np.isfinite(b).all():
             raise ConfigError(f"bias [N] must be 3 finite numbers, got {bias!r}")
-        self._world = world
+        self._read_raw = read_raw
         self._rng = rng
         self.noise_std = float(noise_std)
         b.flags.writeable = False
@@ -77,8 +78,7 @@ class ForceSensor:
 
     def _reading(self, offset: FloatArray) -> FloatArray:
         """The raw force plus ``offset`` plus noise (3,) [N]."""
-        f = self._world.tool_force_raw()
-        f += offset
+        f = self._read_raw() + offset  # a new array: never change the source's
         if self.noise_std > 0.0:
             f += self._draw_noise()
         return f
