@@ -20,8 +20,8 @@ def test_same_seed_same_result(name):
 
     assert fixed(first.metrics) == fixed(second.metrics)
     for key, values in first.series.items():
-        assert np.array_equal(values, second.series[key]), key
-    assert any(not np.array_equal(v, other.series[k]) for k, v in first.series.items())
+        assert np.array_equal(values, second.series[key], equal_nan=True), key
+    assert any(not np.array_equal(v, other.series[k], equal_nan=True) for k, v in first.series.items())
     for key in (
         "stable",
         "max_operator_force_N",

@@ -18,6 +18,7 @@ from rich.table import Table
 from lagless.config import apply_overrides
 from lagless.link import SimulatedLink
 from lagless.messages import OperatorCommand, decode, encode
+from lagless.results import RunResult
 from lagless.scenarios import get_scenario
 
 __all__ = ["run_bench"]
@@ -71,12 +72,17 @@ def _link_row(n: int = 20000) -> dict[str, float]:
     return _percentiles(_time_calls(one, n))
 
 
+def _real_time_factor(result: RunResult) -> float:
+    value = result.metrics["real_time_factor"]
+    return float(value) if isinstance(value, int | float) else 0.0
+
+
 def run_bench(console: Console, *, duration: float, repeat: int, as_json: bool) -> dict[str, Any]:
     """Measure and print; returns what was printed as a dict."""
     scenario = get_scenario("direct")
     config = apply_overrides(scenario.default_config(), [f"duration={duration}", "delay=0.5"])
     scenario.run(config, seed=0)  # warm-up, not counted: first-run costs (caches, lazy imports)
-    factors = [float(scenario.run(config, seed=i).metrics["real_time_factor"] or 0.0) for i in range(repeat)]
+    factors = [_real_time_factor(scenario.run(config, seed=i)) for i in range(repeat)]
     profiled = scenario.run(config, seed=0, profile=True)
     assert profiled.timing is not None
     components = {name: _percentiles(cost) for name, cost in profiled.timing.component_cost_s.items()}

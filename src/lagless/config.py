@@ -50,10 +50,11 @@ def check_range(name: str, value: float, low: float, high: float, *, low_open: b
         raise ConfigError(f"{name} must be in {bracket}{low:g}, {high:g}], got {value!r}")
 
 
-def group(kind: type) -> Any:
+def group(kind: type, **defaults: Any) -> Any:
     """A dataclass field holding a nested parameter dataclass; its parameters are named
-    ``field.param`` (for example ``operator.stiffness``)."""
-    return dataclasses.field(default_factory=kind, metadata={"group": True})
+    ``field.param`` (for example ``operator.stiffness``). ``defaults`` override the nested
+    class's own defaults for this use of it."""
+    return dataclasses.field(default_factory=lambda: kind(**defaults), metadata={"group": True})
 
 
 def _groups(config: object) -> list[tuple[str, object]]:

@@ -11,9 +11,9 @@ import numpy as np
 
 from lagless.clock import RunTiming
 
-__all__ = ["FigureSpec", "Panel", "RunResult", "jsonable"]
+__all__ = ["FigureSpec", "Panel", "RunResult", "XYFigure", "jsonable"]
 
-MetricValue = float | int | bool | str | None
+MetricValue = float | int | bool | str | dict[str, float] | None
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,25 @@ class FigureSpec:
     name: str
     title: str
     panels: tuple[Panel, ...]
+
+
+@dataclass(frozen=True)
+class XYFigure:
+    """A figure that plots series against each other (a trajectory), not against time.
+
+    curves: (label, x series reference, y series reference) for each curve
+    static: (label, xs, ys) curves that do not come from the run (for example the true
+        surface)
+    equal_aspect: draw both axes to the same scale
+    """
+
+    name: str
+    title: str
+    curves: tuple[tuple[str, str, str], ...]
+    xlabel: str
+    ylabel: str
+    static: tuple[tuple[str, tuple[float, ...], tuple[float, ...]], ...] = ()
+    equal_aspect: bool = True
 
 
 @dataclass
@@ -61,7 +80,7 @@ class RunResult:
     series: dict[str, np.ndarray]
     units: dict[str, str]
     metrics: dict[str, MetricValue]
-    figures: tuple[FigureSpec, ...] = ()
+    figures: tuple[FigureSpec | XYFigure, ...] = ()
     topics: dict[str, tuple[str, ...]] = field(default_factory=dict)
     timing: RunTiming | None = None
 

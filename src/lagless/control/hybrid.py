@@ -7,6 +7,10 @@ Against the model plane with inward normal ``n``, the slave is force controlled 
 
 With no model, or while the operator is not touching the model, it is position controlled
 in every direction: ``F_s = K_p (x_task - x_s) - K_v v_s``.
+
+Our addition: eq. (4) leaves the motion along ``n`` undamped, so a compliant arm that hits
+the surface bounces. ``normal_damping`` B_n adds ``-B_n n nᵀ v_s``; with B_n = 0 the law is
+the paper's exactly.
 """
 
 from __future__ import annotations
@@ -27,6 +31,9 @@ class HybridGains:
     stiffness: float = param(600.0, "N/m", "position gain K_p tangent to the model plane", low=0.0, high=1e5)
     damping: float = param(25.0, "N·s/m", "velocity gain K_v", low=0.0, high=1e4)
     force_limit: float = param(15.0, "N", "largest commanded force magnitude", low=0.01, high=1e4)
+    normal_damping: float = param(
+        0.0, "N·s/m", "damping along the model normal (0: eq. (4) as published)", low=0.0, high=1e4
+    )
 
     def __post_init__(self) -> None:
         check(self)
@@ -53,7 +60,7 @@ def hybrid_force(
     else:
         n = normal / np.linalg.norm(normal)
         tangential = position_term - n * (n @ position_term)  # (I - n nᵀ) (...)
-        force = n * np.linalg.norm(task_force) + tangential
+        force = n * (np.linalg.norm(task_force) - gains.normal_damping * (n @ velocity)) + tangential
     magnitude = float(np.linalg.norm(force))
     if not np.isfinite(magnitude):
         return np.zeros_like(position_term)

@@ -7,6 +7,7 @@ runs all the sources of Sec. III on the remote side's measurements and applies i
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -111,6 +112,20 @@ class PlaneEstimatorParams:
     min_valid_fraction: float = param(
         0.3, "-", "vision needs this fraction of the region's pixels valid", low=0.0, high=1.0
     )
+    trajectory_force_gate: float = param(
+        45.0,
+        "°",
+        "n_T is unreliable if it is farther than this from n_F (our addition; 180: off, as published)",
+        low=0.0,
+        high=180.0,
+    )
+    max_plane_tilt: float = param(
+        30.0,
+        "°",
+        "vision ignores planes tilted more than this from vertical (our addition)",
+        low=0.0,
+        high=90.0,
+    )
     vision_cutoff: float = param(1.0, "Hz", "bandwidth of the vision low-pass filter", low=1e-3, high=1000.0)
     history_radius: float = param(
         0.02, "m", "d_H: the history is reliable this close to the last contact", low=0.0, high=10.0
@@ -166,6 +181,7 @@ class PlaneEstimator:
             params.min_inlier_ratio,
             params.vision_cutoff,
             min_valid_fraction=params.min_valid_fraction,
+            max_tilt_deg=params.max_plane_tilt,
             rng=rng,
         )
         self.history = HistorySource(params.history_radius)
@@ -175,6 +191,17 @@ class PlaneEstimator:
         self.buffer.clear()
         self.vision.reset()
         self.history.clear()
+
+    def _gate(self, n_T: SourceEstimate, n_F: SourceEstimate) -> SourceEstimate:
+        """Our addition to Sec. III-C: friction keeps the force within 45° of the true normal
+        (at µ ≤ 1, Sec. III-A), so a trajectory normal much farther from the force's is not
+        the surface's; it is what an arm that gives under load traces while pressing in."""
+        if not n_T.reliable or n_T.value is None or n_F.value is None:
+            return n_T
+        cosine = float(n_T.value @ n_F.value)
+        if cosine < math.cos(math.radians(self.params.trajectory_force_gate)):
+            return SourceEstimate(n_T.value, False, n_T.measure)
+        return n_T
 
     def step(
         self, t: float, tip_position: npt.ArrayLike, force: npt.ArrayLike, frame: Frame | None = None
@@ -192,7 +219,7 @@ class PlaneEstimator:
         n_F = force_normal(force, threshold)  # Sec. III-A, offered only in contact
         if in_contact:
             self.buffer.add(tip)
-            n_T = self.buffer.estimate(n_F.value)  # Sec. III-C
+            n_T = self._gate(self.buffer.estimate(n_F.value), n_F)  # Sec. III-C
         else:
             self.buffer.clear()
             n_T = NO_ESTIMATE

@@ -66,6 +66,7 @@ class VisionPlaneSource:
         cutoff_hz: float = 1.0,
         *,
         min_valid_fraction: float = 0.3,
+        max_tilt_deg: float = 30.0,
         rng: np.random.Generator | None = None,
     ) -> None:
         check_range("vision threshold [m]", threshold, 0.0, 1.0, low_open=True)
@@ -75,6 +76,11 @@ class VisionPlaneSource:
         check_range("min_inlier_ratio [-]", min_inlier_ratio, 0.0, 1.0)
         check_range("cutoff_hz [Hz]", cutoff_hz, 0.0, 1e6, low_open=True)
         check_range("min_valid_fraction [-]", min_valid_fraction, 0.0, 1.0)
+        check_range("max_tilt_deg [°]", max_tilt_deg, 0.0, 90.0)
+        # Our addition to the paper's rule: in the planar task only a (nearly) vertical
+        # surface can be touched, so a fitted plane tilted more than this from vertical
+        # (the table, the arm seen from above) is not a surface estimate.
+        self.min_horizontal = math.cos(math.radians(max_tilt_deg))
         self.threshold = float(threshold)
         self.region = (width, height)
         self.min_inlier_ratio = float(min_inlier_ratio)
@@ -130,7 +136,7 @@ class VisionPlaneSource:
         along = float(normal @ ray)
         horizontal = math.hypot(normal[0], normal[1])
         # a ray (nearly) parallel to the plane meets it nowhere useful; a floor has no x/y normal
-        if not (along > 1e-3 * float(np.linalg.norm(ray)) and horizontal > 1e-6):
+        if not (along > 1e-3 * float(np.linalg.norm(ray)) and horizontal >= self.min_horizontal):
             return VisionFrame(False, ratio, valid_fraction, None, None)
         hit = centre - (normal @ centre + offset) / along * ray
         n_xy = normal[:2] / horizontal

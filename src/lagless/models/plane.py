@@ -9,8 +9,11 @@ model: the local side renders free space.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from lagless.config import check_range
 from lagless.messages import Message, ModelUpdate, Packet, TaskCommand
 from lagless.operators.device import HapticDevice
 from lagless.rendering import PlaneProxy
@@ -46,29 +49,61 @@ class PlaneFeedback:
     """Renders the newest plane model with a proxy and estimates the operator's task.
 
     stiffness: proxy stiffness K of eq. (3) [N/m]
+    smoothing_time: time constant [s] with which the rendered plane follows the newest
+        update. 0 renders each update at once, eq. (2) as published. Our addition: in
+        contact the model's location is the slave's measured position, so the rendered
+        plane moves with the slave; a short first-order smoothing (tens of ms) keeps that
+        coupling from setting the device bouncing on the plane.
     The task (Sec. V-C) is ``x_task`` = the proxy and ``F_task`` = the force the operator
     applies to the model, estimated as the negated displayed force (quasi-static: the
     handle's inertia is neglected). Updates older than the newest revision are ignored.
     """
 
-    def __init__(self, stiffness: float) -> None:
+    def __init__(self, stiffness: float, smoothing_time: float = 0.0) -> None:
+        check_range("smoothing_time [s]", smoothing_time, 0.0, 10.0)
         self.proxy = PlaneProxy(stiffness)
+        self.smoothing_time = float(smoothing_time)
         self.revision = -1
+        self._target: tuple[np.ndarray, np.ndarray] | None = None  # the newest model
+        self._rendered: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_t = -np.inf
         self._proxy_position = np.zeros(3)
         self._in_contact = False
+
+    @property
+    def proxy_position(self) -> np.ndarray:
+        """The proxy [m] as of the last rendered tick (the device position in free space)."""
+        return self._proxy_position
 
     def on_packet(self, packet: Packet) -> None:
         msg = packet.message
         if not isinstance(msg, ModelUpdate) or msg.model != PLANE_MODEL or msg.revision <= self.revision:
             return
         self.revision = msg.revision
-        plane = parse_plane_update(msg)
-        if plane is None:
+        self._target = parse_plane_update(msg)
+        if self._target is None:
+            self._rendered = None
             self.proxy.clear_model()
-        else:
-            self.proxy.set_model(*plane)  # eq. (2): p_m = p_s, n_m = n_s
+        elif self._rendered is None or self.smoothing_time == 0.0:
+            self._rendered = self._target  # eq. (2): p_m = p_s, n_m = n_s
+            self.proxy.set_model(*self._rendered)
+
+    def _follow(self, t: float) -> None:
+        """Move the rendered plane toward the newest model (first order, ``smoothing_time``)."""
+        dt = t - self._last_t
+        self._last_t = t
+        if self._target is None or self._rendered is None or self._rendered is self._target:
+            return
+        alpha = 1.0 - math.exp(-dt / self.smoothing_time) if math.isfinite(dt) else 1.0
+        (p, n), (p_new, n_new) = self._rendered, self._target
+        p = p + alpha * (p_new - p)
+        n = n + alpha * (n_new - n)
+        self._rendered = (p, n / np.linalg.norm(n))
+        self.proxy.set_model(*self._rendered)
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        if self.smoothing_time > 0.0:
+            self._follow(t)
         state = self.proxy.render(position)
         self._proxy_position = state.proxy
         self._in_contact = state.in_contact

@@ -4,7 +4,8 @@ The plan is a sequence of :class:`Waypoint` moves of the hand target, each a
 minimum-jerk move of a given duration. On a move marked ``press`` the operator regulates
 the force it feels: it takes the felt force's direction (one reaction time ago) as the
 surface normal, and shifts its hand target along that normal until the felt force
-reaches ``press_force``. Elsewhere the shift relaxes back to zero. The arm is the same
+reaches ``press_force`` (if it loses the surface, it keeps pushing along the last felt
+normal to find it again). Elsewhere the shift relaxes back to zero. The arm is the same
 spring-damper as in :mod:`lagless.operators.human`.
 """
 
@@ -51,6 +52,7 @@ class ContourOperator:
     plan: the moves, in order; the last position is held afterwards
     dt: the tick [s]; start: the hand target before the first move [m]
     relax_time: time constant with which the pressing shift fades outside press moves [s]
+    max_shift: the farthest the regulation moves the hand target off the plan [m]
     """
 
     def __init__(
@@ -60,12 +62,14 @@ class ContourOperator:
         dt: float,
         start: np.ndarray | None = None,
         relax_time: float = 0.2,
+        max_shift: float = 0.015,
     ) -> None:
         if not plan:
             raise ValueError("a plan needs at least one waypoint")
         self.params = params
         self.dt = dt
         self.relax_time = relax_time
+        self.max_shift = max_shift
         origin = np.zeros(3) if start is None else np.asarray(start, dtype=float)
         self._starts = [origin, *(np.asarray(w.position, dtype=float) for w in plan[:-1])]
         self._plan = plan
@@ -101,11 +105,13 @@ class ContourOperator:
         magnitude = float(np.linalg.norm(felt))
         planned, planned_velocity, move = self._plan_at(t)
         p = self.params
-        if move.press and magnitude > p.contact_threshold:
-            self._normal = felt / magnitude
-            # integral force regulation along the felt normal (positive shift: push in)
+        if move.press:
+            if magnitude > p.contact_threshold:
+                self._normal = felt / magnitude
+            # Integral force regulation along the last felt normal (positive shift: push in).
+            # With nothing felt it keeps pushing in, searching for the surface it lost.
             self._shift += p.force_gain * (move.press_force - magnitude) * self.dt
-            self._shift = max(-0.05, min(0.05, self._shift))
+            self._shift = max(-self.max_shift, min(self.max_shift, self._shift))
         else:
             self._shift *= math.exp(-self.dt / self.relax_time)
         self.target = planned - self._shift * self._normal

@@ -19,7 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from lagless.errors import ConfigError
-from lagless.results import FigureSpec, Panel, RunResult
+from lagless.results import FigureSpec, Panel, RunResult, XYFigure
 
 __all__ = ["plot_comparison", "plot_figures"]
 
@@ -44,9 +44,18 @@ def plot_figures(result: RunResult, out_dir: str | Path) -> list[Path]:
     ones, and nothing is written.
     """
     out = Path(out_dir)
-    resolved = [(spec, _resolve_figure(result, spec)) for spec in result.figures]
+    for spec in result.figures:
+        if isinstance(spec, XYFigure):
+            for _, x_ref, y_ref in spec.curves:
+                _resolve_ref(result, x_ref, f"figure {spec.name!r}")
+                _resolve_ref(result, y_ref, f"figure {spec.name!r}")
+    resolved = [
+        (spec, _resolve_figure(result, spec)) for spec in result.figures if isinstance(spec, FigureSpec)
+    ]
     out.mkdir(parents=True, exist_ok=True)
-    paths: list[Path] = []
+    by_name = {
+        spec.name: _plot_xy(result, spec, out) for spec in result.figures if isinstance(spec, XYFigure)
+    }
     for spec, panels in resolved:
         figure, axes = _new_figure(len(spec.panels), spec.title)
         for ax, panel, lines in zip(axes, spec.panels, panels, strict=True):
@@ -55,8 +64,29 @@ def plot_figures(result: RunResult, out_dir: str | Path) -> list[Path]:
             _finish_axes(ax, panel.ylabel)
         path = out / f"{spec.name}.png"
         _save(figure, path)
-        paths.append(path)
-    return paths
+        by_name[spec.name] = path
+    return [by_name[spec.name] for spec in result.figures]
+
+
+def _plot_xy(result: RunResult, spec: XYFigure, out: Path) -> Path:
+    """Draw one :class:`XYFigure` as ``<name>.png`` in ``out``."""
+    figure = Figure(figsize=(_WIDTH, _WIDTH * 0.75), dpi=DPI)
+    FigureCanvasAgg(figure)
+    ax = figure.subplots()
+    for label, xs, ys in spec.static:
+        ax.plot(xs, ys, color="0.5", linewidth=2.0, label=label)
+    for label, x_ref, y_ref in spec.curves:
+        (_, x), *_ = _resolve_ref(result, x_ref, f"figure {spec.name!r}")
+        (_, y), *_ = _resolve_ref(result, y_ref, f"figure {spec.name!r}")
+        ax.plot(x, y, linewidth=1.0, label=label)
+    if spec.equal_aspect:
+        ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(spec.xlabel)
+    figure.suptitle(spec.title)
+    _finish_axes(ax, spec.ylabel)
+    path = out / f"{spec.name}.png"
+    _save(figure, path)
+    return path
 
 
 def plot_comparison(
@@ -102,7 +132,7 @@ def plot_comparison(
     return path
 
 
-def _resolve_figure(result: RunResult, spec: FigureSpec) -> list[list[Line]]:
+def _resolve_figure(result: RunResult, spec: FigureSpec) -> list[list[Line]]:  # time panels only
     """The curves of each panel of ``spec``."""
     if not spec.panels:
         raise ConfigError(f"figure {spec.name!r} has no panels")

@@ -5,13 +5,14 @@ from __future__ import annotations
 from lagless.errors import ConfigError
 from lagless.scenarios.base import NONDETERMINISTIC_METRICS, ProgressFn, Scenario
 from lagless.scenarios.direct import DirectScenario
+from lagless.scenarios.willaert import WillaertBilateral, WillaertEstimator
 
 __all__ = ["NONDETERMINISTIC_METRICS", "ProgressFn", "Scenario", "get_scenario", "scenarios"]
 
 
 def scenarios() -> dict[str, Scenario]:
     """Every registered scenario, by name."""
-    found: list[Scenario] = [DirectScenario()]
+    found: list[Scenario] = [DirectScenario(), WillaertEstimator(), WillaertBilateral()]
     return {s.name: s for s in found}
 
 

@@ -30,7 +30,7 @@ from lagless.operators import (
 )
 from lagless.recorder import Recorder
 from lagless.remote import RemoteSide
-from lagless.results import FigureSpec, Panel, RunResult
+from lagless.results import FigureSpec, MetricValue, Panel, RunResult
 from lagless.scenarios.base import ProgressFn
 from lagless.sensors import Encoders, ForceSensor
 from lagless.world import WallParams, build_wall_world
@@ -202,7 +202,7 @@ class DirectScenario:
         finite = all(np.isfinite(v).all() for v in series.values())
         contact = np.linalg.norm(series["contact_force"], axis=1)
         in_contact = contact > 0.1
-        metrics: dict[str, float | int | bool | str | None] = {
+        metrics: dict[str, MetricValue] = {
             "stable": bool(finite and generated <= config.energy_tolerance),
             "energy_generated_J": generated,
             "operator_energy_J": float(energy[-1]) if energy.size else 0.0,
