@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from lagless.messages import ModelUpdate, Packet, TaskCommand, decode, encode
 from lagless.models import PlaneFeedback, parse_plane_update, plane_update
@@ -47,3 +48,16 @@ def test_other_messages_are_ignored():
     feedback = PlaneFeedback(1000.0)
     feedback.on_packet(Packet(0, 0.0, TaskCommand((0.0,) * 3, (0.0,) * 3), 0))
     assert not feedback.proxy.has_model
+
+
+def test_smoothing_follows_a_new_model_at_the_set_time_constant():
+    feedback = PlaneFeedback(1000.0, smoothing_time=0.05)
+    normal = np.array([1.0, 0.0, 0.0])
+    feedback.on_packet(packet(plane_update(1, np.zeros(3), normal)))
+    inside = np.array([0.02, 0.0, 0.0])
+    np.testing.assert_allclose(feedback.force(0.0, inside, np.zeros(3)), (-20.0, 0.0, 0.0))  # first: at once
+    feedback.on_packet(packet(plane_update(2, np.array([0.01, 0.0, 0.0]), normal)))
+    for k in range(1, 51):
+        force = feedback.force(k * 1e-3, inside, np.zeros(3))
+    # after one time constant the plane has moved 1 - 1/e of the way: depth 20 mm -> ~13.7 mm
+    assert force[0] == pytest.approx(-1000.0 * (0.02 - 0.01 * (1 - np.exp(-1.0))), rel=1e-3)

@@ -124,6 +124,8 @@ class PlaneRemoteSide:
     gains: the task-execution gains
     model_rate, state_rate: how often the model and the robot state are sent
     origin: the task frame's origin, world x/y [m]
+    estimator_rate: how often the estimator runs (default every tick); a camera frame waits
+        for its next run
     """
 
     def __init__(
@@ -138,6 +140,7 @@ class PlaneRemoteSide:
         model_rate: Rate,
         state_rate: Rate,
         origin: np.ndarray,
+        estimator_rate: Rate | None = None,
     ) -> None:
         self.world = world
         self.endpoint = endpoint
@@ -149,6 +152,7 @@ class PlaneRemoteSide:
         self.gains = gains
         self.model_rate = model_rate
         self.state_rate = state_rate
+        self.estimator_rate = Rate(1) if estimator_rate is None else estimator_rate
         self.origin = np.asarray(origin, dtype=float)[:2]
         self._height = float(world.tip_position()[2])  # the arm's working plane [m]
         self._newest = -np.inf
@@ -202,8 +206,9 @@ class PlaneRemoteSide:
         now = t + self.world.timestep
         self.position, self.velocity = self._encoders()
         self.measured_force = self.force_sensor.read()[:2]
-        self.estimate = self.estimator.step(now, self.position, self.measured_force, self._frame)
-        self._frame = None
+        if tick % self.estimator_rate.period == 0:
+            self.estimate = self.estimator.step(now, self.position, self.measured_force, self._frame)
+            self._frame = None
         if tick % self.model_rate.period == 0:
             self.revision += 1
             e = self.estimate

@@ -64,8 +64,8 @@ class PlaneFeedback:
         self.proxy = PlaneProxy(stiffness)
         self.smoothing_time = float(smoothing_time)
         self.revision = -1
-        self._target: tuple[np.ndarray, np.ndarray] | None = None  # the newest model
-        self._rendered: tuple[np.ndarray, np.ndarray] | None = None
+        self._target: tuple[list[float], list[float]] | None = None  # the newest model
+        self._rendered: tuple[list[float], list[float]] | None = None
         self._last_t = -np.inf
         self._proxy_position = np.zeros(3)
         self._in_contact = False
@@ -80,13 +80,15 @@ class PlaneFeedback:
         if not isinstance(msg, ModelUpdate) or msg.model != PLANE_MODEL or msg.revision <= self.revision:
             return
         self.revision = msg.revision
-        self._target = parse_plane_update(msg)
-        if self._target is None:
-            self._rendered = None
+        plane = parse_plane_update(msg)
+        if plane is None:
+            self._target = self._rendered = None
             self.proxy.clear_model()
-        elif self._rendered is None or self.smoothing_time == 0.0:
+            return
+        self._target = (plane[0].tolist(), plane[1].tolist())
+        if self._rendered is None or self.smoothing_time == 0.0:
             self._rendered = self._target  # eq. (2): p_m = p_s, n_m = n_s
-            self.proxy.set_model(*self._rendered)
+            self.proxy.set_model(*plane)
 
     def _follow(self, t: float) -> None:
         """Move the rendered plane toward the newest model (first order, ``smoothing_time``)."""
@@ -96,10 +98,13 @@ class PlaneFeedback:
             return
         alpha = 1.0 - math.exp(-dt / self.smoothing_time) if math.isfinite(dt) else 1.0
         (p, n), (p_new, n_new) = self._rendered, self._target
-        p = p + alpha * (p_new - p)
-        n = n + alpha * (n_new - n)
-        self._rendered = (p, n / np.linalg.norm(n))
-        self.proxy.set_model(*self._rendered)
+        # In floats, per axis: this runs every haptic tick.
+        p_list = [a + alpha * (b - a) for a, b in zip(p, p_new, strict=True)]
+        n_list = [a + alpha * (b - a) for a, b in zip(n, n_new, strict=True)]
+        norm = math.hypot(*n_list)
+        n_list = [c / norm for c in n_list]
+        self.proxy.move_model(p_list, n_list)
+        self._rendered = (p_list, n_list)
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         if self.smoothing_time > 0.0:

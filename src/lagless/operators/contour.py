@@ -71,26 +71,33 @@ class ContourOperator:
         self.relax_time = relax_time
         self.max_shift = max_shift
         origin = np.zeros(3) if start is None else np.asarray(start, dtype=float)
-        self._starts = [origin, *(np.asarray(w.position, dtype=float) for w in plan[:-1])]
-        self._plan = plan
-        self._begin = np.cumsum([0.0, *(w.duration for w in plan[:-1])])
+        # Per-axis floats: this runs every haptic tick, where 3-vectors are cheaper as floats.
+        starts = [origin.tolist(), *(list(w.position) for w in plan[:-1])]
+        self._moves = [
+            (begin, w, start, [e - b for e, b in zip(w.position, start, strict=True)])
+            for begin, w, start in zip(
+                np.cumsum([0.0, *(w.duration for w in plan[:-1])]).tolist(), plan, starts, strict=True
+            )
+        ]
         lag = max(1, round(params.reaction_time / dt))
-        self._percept: deque[np.ndarray] = deque([np.zeros(3)] * lag, maxlen=lag)
+        self._percept: deque[list[float]] = deque([[0.0, 0.0, 0.0]] * lag, maxlen=lag)
         self._shift = 0.0  # how far the target is moved along the felt normal, into the surface [m]
-        self._normal = np.zeros(3)  # the felt outward normal, last known
+        self._normal = [0.0, 0.0, 0.0]  # the felt outward normal, last known
         self.segment = 0
         self.target = origin.copy()
 
-    def _plan_at(self, t: float) -> tuple[np.ndarray, np.ndarray, Waypoint]:
+    def _plan_at(self, t: float) -> tuple[list[float], list[float], Waypoint]:
         """The planned hand target [m] and its velocity [m/s] at ``t``, and the move."""
-        k = int(np.searchsorted(self._begin, t, side="right")) - 1
-        k = min(max(k, 0), len(self._plan) - 1)
+        k = self.segment  # time only moves forward: search from the current move
+        while k + 1 < len(self._moves) and t >= self._moves[k + 1][0]:
+            k += 1
+        while k > 0 and t < self._moves[k][0]:
+            k -= 1
         self.segment = k
-        move = self._plan[k]
-        s, ds = minimum_jerk((t - self._begin[k]) / move.duration)
-        start = self._starts[k]
-        delta = np.asarray(move.position) - start
-        return start + s * delta, (ds / move.duration) * delta, move
+        begin, move, start, delta = self._moves[k]
+        s, ds = minimum_jerk((t - begin) / move.duration)
+        rate = ds / move.duration
+        return [a + s * d for a, d in zip(start, delta, strict=True)], [rate * d for d in delta], move
 
     def hand_force(
         self, t: float, position: np.ndarray, velocity: np.ndarray, felt_force: np.ndarray
@@ -100,20 +107,28 @@ class ContourOperator:
         position, velocity: the handle's state [m], [m/s]
         felt_force: the force the device applies to the hand now [N]
         """
-        self._percept.append(np.array(felt_force, dtype=float))
+        self._percept.append(felt_force.tolist())
         felt = self._percept[0]
-        magnitude = float(np.linalg.norm(felt))
+        magnitude = math.hypot(*felt)
         planned, planned_velocity, move = self._plan_at(t)
         p = self.params
         if move.press:
             if magnitude > p.contact_threshold:
-                self._normal = felt / magnitude
+                self._normal = [f / magnitude for f in felt]
             # Integral force regulation along the last felt normal (positive shift: push in).
             # With nothing felt it keeps pushing in, searching for the surface it lost.
             self._shift += p.force_gain * (move.press_force - magnitude) * self.dt
             self._shift = max(-self.max_shift, min(self.max_shift, self._shift))
         else:
             self._shift *= math.exp(-self.dt / self.relax_time)
-        self.target = planned - self._shift * self._normal
-        force: np.ndarray = p.stiffness * (self.target - position) + p.damping * (planned_velocity - velocity)
+        target = [a - self._shift * n for a, n in zip(planned, self._normal, strict=True)]
+        self.target = np.array(target)
+        force = np.array(
+            [
+                p.stiffness * (g - x) + p.damping * (u - v)
+                for g, x, u, v in zip(
+                    target, position.tolist(), planned_velocity, velocity.tolist(), strict=True
+                )
+            ]
+        )
         return force

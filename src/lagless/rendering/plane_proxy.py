@@ -63,6 +63,15 @@ class PlaneProxy:
             return
         self._p = p.copy()
         self._n = n / norm
+        self._p_xyz: list[float] = self._p.tolist()
+        self._n_xyz: list[float] = self._n.tolist()
+
+    def move_model(self, point: list[float], normal: list[float]) -> None:
+        """Replace the plane by one already known to be valid (finite, unit ``normal``), for
+        example one blended from valid planes; skips the checks of :meth:`set_model`."""
+        self._p_xyz, self._n_xyz = point, normal
+        self._p = np.array(point)
+        self._n = np.array(normal)
 
     def clear_model(self) -> None:
         """Render free space."""
@@ -71,11 +80,16 @@ class PlaneProxy:
 
     def render(self, device_position: np.ndarray) -> ProxyState:
         """The proxy and the force for the device at ``device_position`` [m]."""
-        x = np.asarray(device_position, dtype=float)
-        if self._n is None or self._p is None or not np.isfinite(x).all():
-            return ProxyState(x.copy(), np.zeros_like(x), False)
-        depth = float((x - self._p) @ self._n)  # > 0: the device is behind the surface
-        if depth <= 0.0:
-            return ProxyState(x.copy(), np.zeros_like(x), False)
-        proxy = x - depth * self._n
-        return ProxyState(proxy, self.stiffness * (proxy - x), True)
+        if self._n is None or self._p is None:
+            return ProxyState(np.array(device_position, dtype=float), np.zeros(3), False)
+        # Per axis in floats: this runs every haptic tick.
+        x = np.asarray(device_position, dtype=float).tolist()
+        p, n = self._p_xyz, self._n_xyz
+        depth = sum((xi - pi) * ni for xi, pi, ni in zip(x, p, n, strict=True))  # > 0: behind the surface
+        if not depth > 0.0:  # in front (or a non-finite position): free space
+            free = np.array(x) if math.isfinite(depth) else np.array(self._p)
+            return ProxyState(free, np.zeros(3), False)
+        proxy = [xi - depth * ni for xi, ni in zip(x, n, strict=True)]
+        k = self.stiffness
+        force = [-k * depth * ni for ni in n]  # K (x_proxy - x_m), eq. (3)
+        return ProxyState(np.array(proxy), np.array(force), True)

@@ -65,6 +65,9 @@ class WillaertConfig:
     command_rate: float = param(1000.0, "Hz", "rate of task packets (1000/n Hz)", low=1.0, high=1000.0)
     model_rate: float = param(100.0, "Hz", "rate of plane model packets (1000/n Hz)", low=1.0, high=1000.0)
     state_rate: float = param(100.0, "Hz", "rate of robot state packets (1000/n Hz)", low=1.0, high=1000.0)
+    estimator_rate: float = param(
+        250.0, "Hz", "rate of the plane estimator (1000/n Hz)", low=1.0, high=1000.0
+    )
     force_noise: float = param(0.05, "N", "force sensor noise (std per axis)", low=0.0, high=10.0)
     press_force: float = param(2.0, "N", "force the operator presses with", low=0.1, high=20.0)
     vision: bool = param(True, "-", "use the stereo camera (false: force, position and history only)")
@@ -88,7 +91,7 @@ class WillaertConfig:
 
     def __post_init__(self) -> None:
         check(self)
-        for rate in (self.command_rate, self.model_rate, self.state_rate):
+        for rate in (self.command_rate, self.model_rate, self.state_rate, self.estimator_rate):
             Rate.from_hz(rate)
 
 
@@ -224,6 +227,7 @@ class _Willaert:
             Rate.from_hz(config.model_rate),
             Rate.from_hz(config.state_rate),
             origin,
+            Rate.from_hz(config.estimator_rate),
         )
         remote.calibrate()
 
