@@ -1,13 +1,16 @@
 """The remote side: the robot site.
 
-Read this file second. The remote side runs in two steps around each physics step:
+Read this file second. A remote side runs in steps around each physics step:
 
-* :meth:`RemoteSide.control`, before the physics step: take what the link delivered,
-  keep the newest operator command, and drive the robot toward it;
-* :meth:`RemoteSide.sense`, after the physics step: read the robot's own sensors (joint
-  encoders, force/torque sensor) and send them back at the state rate.
+* ``control``, before the physics step: take what the link delivered, keep the newest
+  operator command (or task), and drive the robot;
+* ``sense``, after the physics step: read the robot's own sensors (joint encoders,
+  force/torque sensor) and send them back at the state rate.
 
-It touches the world only through its sensors and actuators.
+:class:`RemoteSide` is the robot site of direct teleoperation (a Cartesian stage tracks the
+operator's position). :class:`PlaneRemoteSide` is that of planar model-mediated
+teleoperation: it also estimates the plane model, sends it back, and executes the task
+against it. Either touches the world only through its sensors and actuators.
 """
 
 from __future__ import annotations
