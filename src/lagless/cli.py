@@ -1,4 +1,4 @@
-"""The ``lagless`` command line: list, params, run, demo, bench.
+"""The ``lagless`` command line: list, params, run, demo, bench, reproduce.
 
 Every error from bad input ends the program with exit status 2 and one line on stderr,
 ``lagless: error: ...``, and no traceback.
@@ -23,6 +23,10 @@ from lagless.results import RunResult, jsonable
 from lagless.scenarios import get_scenario, scenarios
 
 __all__ = ["main"]
+
+_PAPERS = ("willaert",)
+"""The papers ``lagless reproduce`` knows: the keys of :data:`lagless.report.reproduce.PAPERS`
+(named here so that building the parser does not import the plotting code)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -77,6 +81,11 @@ def _build_parser() -> _Parser:
     b.add_argument("--duration", type=_nonnegative, default=5.0, help="simulated seconds per run (default 5)")
     b.add_argument("--repeat", type=int, default=5, help="runs to take the median of (default 5)")
     b.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
+
+    rp = sub.add_parser("reproduce", help="rerun a paper's experiments and check its claims")
+    rp.add_argument("paper", choices=_PAPERS, help="the paper: " + ", ".join(_PAPERS))
+    rp.add_argument("--out", type=Path, help="output folder (default runs/reproduce/PAPER)")
+    rp.add_argument("--seed", type=_seed, default=0, help="seed of every random draw (default 0)")
     return parser
 
 
@@ -186,6 +195,19 @@ def _cmd_demo(console: Console, out: Path) -> None:
     console.print(f"figures: {figure} and the PNGs in each run folder", highlight=False)
 
 
+def _cmd_reproduce(console: Console, paper: str, out: Path | None, seed: int) -> None:
+    from lagless.report.reproduce import PAPERS
+
+    if paper not in PAPERS:
+        raise ConfigError(f"unknown paper {paper!r}; papers: {', '.join(PAPERS)}")
+    out = Path("runs/reproduce") / paper if out is None else out
+    _check_writable(out)
+    reproduction = PAPERS[paper]
+    summary = reproduction.run(out, seed=seed, on_progress_factory=progress_bar)
+    console.print(f"summary: {summary}", highlight=False)
+    console.print(f"figures: {', '.join(str(out / name) for name in reproduction.figures)}", highlight=False)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     args = _build_parser().parse_args(argv)
@@ -205,6 +227,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.repeat < 1:
                 raise ConfigError(f"--repeat must be >= 1, got {args.repeat}")
             run_bench(console, duration=args.duration, repeat=args.repeat, as_json=args.json)
+        elif args.command == "reproduce":
+            _cmd_reproduce(console, args.paper, args.out, args.seed)
     except LaglessError as exc:
         print(f"lagless: error: {exc}", file=sys.stderr)
         return 2

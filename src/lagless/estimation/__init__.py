@@ -6,6 +6,7 @@ hierarchical selection of Sec. IV that combines them (:mod:`.selector`).
 """
 
 from lagless.estimation.ransac import DegenerateInput, PlaneFit, fit_plane
+from lagless.estimation.ransac_reference import fit_plane_reference
 from lagless.estimation.selector import (
     Frame,
     PlaneEstimate,
@@ -40,6 +41,7 @@ __all__ = [
     "VisionPlaneSource",
     "contact_position",
     "fit_plane",
+    "fit_plane_reference",
     "force_normal",
     "select",
 ]

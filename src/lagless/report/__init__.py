@@ -2,5 +2,14 @@
 
 from lagless.report.figures import plot_comparison, plot_figures
 from lagless.report.mcap_log import read_mcap, write_mcap
+from lagless.report.reproduce import Claim, reproduce_willaert, willaert_claims
 
-__all__ = ["plot_comparison", "plot_figures", "read_mcap", "write_mcap"]
+__all__ = [
+    "Claim",
+    "plot_comparison",
+    "plot_figures",
+    "read_mcap",
+    "reproduce_willaert",
+    "willaert_claims",
+    "write_mcap",
+]
