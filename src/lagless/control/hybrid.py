@@ -15,6 +15,7 @@ the paper's exactly.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,16 +55,25 @@ def hybrid_force(
     normal: the model's inward unit normal n_s, or None for pure position control.
     Any non-finite input gives zero force.
     """
-    position_term = gains.stiffness * (task_position - position) - gains.damping * velocity
-    if normal is None:
-        force = position_term
-    else:
-        n = normal / np.linalg.norm(normal)
-        tangential = position_term - n * (n @ position_term)  # (I - n nᵀ) (...)
-        force = n * (np.linalg.norm(task_force) - gains.normal_damping * (n @ velocity)) + tangential
-    magnitude = float(np.linalg.norm(force))
-    if not np.isfinite(magnitude):
-        return np.zeros_like(position_term)
+    # Written per axis in floats: this runs every control tick.
+    k, b = gains.stiffness, gains.damping
+    v = velocity.tolist()
+    force = [
+        k * (g - x) - b * u for g, x, u in zip(task_position.tolist(), position.tolist(), v, strict=True)
+    ]
+    if normal is not None:
+        n = normal.tolist()
+        length = math.sqrt(sum(c * c for c in n))
+        n = [c / length for c in n]
+        along = sum(f * c for f, c in zip(force, n, strict=True))  # n · (position term)
+        pressing = math.sqrt(sum(f * f for f in task_force.tolist()))  # |F_task|
+        speed = sum(u * c for u, c in zip(v, n, strict=True))  # n · v_s
+        push = pressing - gains.normal_damping * speed
+        force = [f - along * c + push * c for f, c in zip(force, n, strict=True)]
+    magnitude = math.sqrt(sum(f * f for f in force))
+    if not math.isfinite(magnitude):
+        return np.zeros(len(force))
     if magnitude > gains.force_limit:
-        force = force * (gains.force_limit / magnitude)
-    return np.asarray(force, dtype=float)
+        scale = gains.force_limit / magnitude
+        force = [f * scale for f in force]
+    return np.array(force)

@@ -244,13 +244,13 @@ class _Willaert:
         def step_world(tick: int, t: float) -> None:
             world.step()
 
-        def angle(v: np.ndarray | None) -> float:
-            return math.degrees(math.atan2(v[1], v[0])) if v is not None else math.nan
+        nan2 = [math.nan, math.nan]
 
-        def reliable_angle(key: str) -> float:
+        def reliable(key: str) -> list[float]:
             source = remote.estimate.sources[key]
-            return angle(source.value) if source.reliable else math.nan
+            return source.value.tolist() if source.reliable and source.value is not None else nan2
 
+        # Vectors are recorded as they are; angles are derived from them after the run.
         layout = {
             "operator_position": 3,
             "operator_velocity": 3,
@@ -260,39 +260,35 @@ class _Willaert:
             "tip_measured": 2,
             "contact_force": 2,
             "measured_force": 2,
-            "true_normal_deg": 1,
-            "model_normal_deg": 1,
+            "model_normal": 2,
             "model_point": 2,
-            "n_force_deg": 1,
-            "n_vision_deg": 1,
-            "n_trajectory_deg": 1,
+            "n_force": 2,
+            "n_vision": 2,
+            "n_trajectory": 2,
             "n_source": 1,
             "p_source": 1,
             "estimator_contact": 1,
             "model_depth": 1,
         }
+        plane = feedback if isinstance(feedback, PlaneFeedback) else None
 
         def row() -> list[float]:
-            tip = world.tip_position()[:2]
             e = remote.estimate
-            depth = 0.0
-            if isinstance(feedback, PlaneFeedback):
-                depth = float(np.linalg.norm(feedback.proxy_position - device.position))
+            depth = math.dist(plane.proxy_position.tolist(), device.position.tolist()) if plane else 0.0
             return [
                 *device.position.tolist(),
                 *device.velocity.tolist(),
                 *hand_force.tolist(),
                 *device.force.tolist(),
-                *(tip - origin).tolist(),
+                *(world.tip_position()[:2] - origin).tolist(),
                 *(remote.position - origin).tolist(),
                 *world.contact_force()[:2].tolist(),
                 *remote.measured_force.tolist(),
-                angle(world.surface_normal_at(tip)),
-                angle(e.n),
-                *((e.p - origin).tolist() if e.p is not None else [math.nan, math.nan]),
-                reliable_angle("n_F"),
-                reliable_angle("n_V"),
-                reliable_angle("n_T"),
+                *(e.n.tolist() if e.n is not None else nan2),
+                *((e.p - origin).tolist() if e.p is not None else nan2),
+                *reliable("n_F"),
+                *reliable("n_V"),
+                *reliable("n_T"),
                 SOURCE_CODES[e.n_source],
                 SOURCE_CODES[e.p_source],
                 float(e.in_contact),
@@ -314,6 +310,11 @@ class _Willaert:
         report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))
         timing = scheduler.run(n, on_progress=report, profile=profile)
         t, series = recorder.result()
+        inward = world.surface_center - (series["tip_position"] + origin)  # true normal at the tip
+        series["true_normal_deg"] = np.degrees(np.arctan2(inward[:, 1], inward[:, 0]))
+        for name in ("model_normal", "n_force", "n_vision", "n_trajectory"):
+            vector = series.pop(name)
+            series[f"{name}_deg"] = np.degrees(np.arctan2(vector[:, 1], vector[:, 0]))
         result = willaert_result(
             self.name, as_dict(config), seed, t, series, link, timing, world, origin, config, self.bilateral
         )
