@@ -7,7 +7,8 @@ wall) from SI :class:`WallParams`. :func:`build_curved_world` builds the curved-
 :class:`CurvedSurfaceParams`, as an :class:`ArmWorld`.
 """
 
-from lagless.world.curved import ArmWorld, CurvedSurfaceParams, build_curved_world
+from lagless.world.arm_world import ArmWorld
+from lagless.world.curved import CurvedSurfaceParams, build_curved_world
 from lagless.world.wall import CONTACT_IMPEDANCE, WallParams, build_wall_world, contact_solref
 from lagless.world.world import Contact, World
 

@@ -1,0 +1,45 @@
+"""``lagless bench``: real-time factor and per-tick component costs, side by side.
+
+It is a benchmark, not a test: numbers depend on the machine and on what else it runs.
+Each figure is a median (and p99) over many samples, never one run.
+
+The first table (:mod:`lagless.bench.direct`) measures the ``direct`` scenario, our message
+codec and the simulated link. The second (:mod:`lagless.bench.planar`) measures the planar
+MMT of the vision-augmented paper (``willaert_bilateral``) against the speed targets of its
+issue: the RANSAC plane fit of a 40 x 20 px region beside the textbook
+one-hypothesis-at-a-time loop
+(:func:`~lagless.estimation.ransac_reference.fit_plane_reference`), one estimator step with
+and without a camera frame, one plane-proxy render tick, and the scenario's real-time
+factor. The frames are disparity images of the curved-surface scene, the arm touching it.
+:mod:`lagless.bench.tables` prints them; :mod:`lagless.bench.timing` holds the timing
+helpers they share.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from rich.console import Console
+
+from lagless.bench.direct import codec_rows, direct_rows, link_row
+from lagless.bench.planar import planar_mmt
+from lagless.bench.tables import print_direct, print_planar
+
+__all__ = ["run_bench"]
+
+
+def run_bench(console: Console, *, duration: float, repeat: int, as_json: bool) -> dict[str, Any]:
+    """Measure and print; returns what was printed as a dict."""
+    results: dict[str, Any] = {
+        **direct_rows(duration, repeat),
+        "codec": codec_rows(),
+        "link_send_receive": link_row(),
+        "planar_mmt": planar_mmt(duration, repeat),
+    }
+    if as_json:
+        print(json.dumps(results, indent=2))
+        return results
+    print_direct(console, results, duration, repeat)
+    print_planar(console, results["planar_mmt"])
+    return results
