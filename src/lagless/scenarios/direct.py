@@ -32,6 +32,7 @@ from lagless.recorder import Recorder
 from lagless.remote import RemoteSide
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult
 from lagless.scenarios.base import ProgressFn
+from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
 from lagless.world import WallParams, build_wall_world
 
@@ -127,15 +128,7 @@ class DirectScenario:
         )
         remote.calibrate()
 
-        hand_force = np.zeros(3)
-        hand_mass = config.operator.hand_mass
-
-        def operate(tick: int, t: float) -> None:
-            nonlocal hand_force
-            hand_force = operator.hand_force(t, device.position, device.velocity, device.force)
-
-        def move_device(tick: int, t: float) -> None:
-            device.step_inplace(TICK, hand_force, local.motor_force, hand_mass)
+        hands = OperatorLoop(operator, local, config.operator.hand_mass)
 
         def step_world(tick: int, t: float) -> None:
             world.step()
@@ -158,7 +151,7 @@ class DirectScenario:
                 *device.position.tolist(),
                 *device.velocity.tolist(),
                 *operator.target_xyz,
-                *hand_force.tolist(),
+                *hands.hand_force.tolist(),
                 *device.force.tolist(),
                 *world.tool_position().tolist(),
                 *remote.measured_force.tolist(),
@@ -169,9 +162,7 @@ class DirectScenario:
         recorder = Recorder(n, layout, row)
 
         scheduler = Scheduler()
-        scheduler.add("operator", "haptics", operate)
-        scheduler.add("local", "haptics", local.step)
-        scheduler.add("device", "haptics", move_device)
+        hands.add_to(scheduler)
         scheduler.add("remote_control", "robot_control", remote.control)
         scheduler.add("world", "robot_control", step_world)
         scheduler.add("remote_sense", "robot_control", remote.sense)

@@ -34,6 +34,7 @@ from lagless.recorder import Recorder
 from lagless.remote import PlaneRemoteSide
 from lagless.results import RunResult
 from lagless.scenarios.base import ProgressFn
+from lagless.scenarios.loop import OperatorLoop
 from lagless.scenarios.willaert_report import SOURCE_CODES, willaert_result
 from lagless.sensors import ForceSensor, StereoCamera, StereoParams, default_camera_model
 from lagless.world import ArmWorld, CurvedSurfaceParams, build_curved_world
@@ -231,15 +232,7 @@ class _Willaert:
         )
         remote.calibrate()
 
-        hand_force = np.zeros(3)
-        hand_mass = config.operator.hand_mass
-
-        def operate(tick: int, t: float) -> None:
-            nonlocal hand_force
-            hand_force = operator.hand_force(t, device.position, device.velocity, device.force)
-
-        def move_device(tick: int, t: float) -> None:
-            device.step_inplace(TICK, hand_force, local.motor_force, hand_mass)
+        hands = OperatorLoop(operator, local, config.operator.hand_mass)
 
         def step_world(tick: int, t: float) -> None:
             world.step()
@@ -278,7 +271,7 @@ class _Willaert:
             return [
                 *device.position.tolist(),
                 *device.velocity.tolist(),
-                *hand_force.tolist(),
+                *hands.hand_force.tolist(),
                 *device.force.tolist(),
                 *(world.tip_position()[:2] - origin).tolist(),
                 *(remote.position - origin).tolist(),
@@ -298,9 +291,7 @@ class _Willaert:
         n = ticks_for(config.duration)
         recorder = Recorder(n, layout, row)
         scheduler = Scheduler()
-        scheduler.add("operator", "haptics", operate)
-        scheduler.add("local", "haptics", local.step)
-        scheduler.add("device", "haptics", move_device)
+        hands.add_to(scheduler)
         scheduler.add("remote_control", "robot_control", remote.control)
         scheduler.add("world", "robot_control", step_world)
         scheduler.add("camera", "stereo", remote.capture)

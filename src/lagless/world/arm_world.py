@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from lagless.control.arm import ArmKinematics
 from lagless.errors import ConfigError
-from lagless.world.world import Contact
+from lagless.world.world import Contact, list_contacts
 
 if TYPE_CHECKING:
     from lagless.world.curved import CurvedSurfaceParams
@@ -235,25 +235,7 @@ class ArmWorld:
 
     def contacts(self) -> list[Contact]:
         """Every active contact (see :class:`lagless.world.Contact`), as of the start of the last step."""
-        d = self.data
-        out: list[Contact] = []
-        c6 = np.zeros(6)
-        for i in range(int(d.ncon)):
-            c = d.contact[i]
-            mujoco.mj_contactForce(self.model, d, i, c6)
-            frame = np.asarray(c.frame, dtype=float).reshape(3, 3)
-            names = self._geom_names
-            out.append(
-                Contact(
-                    geom1=names[int(c.geom1)],
-                    geom2=names[int(c.geom2)],
-                    position=np.array(c.pos, dtype=float),
-                    normal=frame[0].copy(),
-                    distance=float(c.dist),
-                    force=c6[:3] @ frame,
-                )
-            )
-        return out
+        return list_contacts(self.model, self.data, self._geom_names)
 
     # --- the surface's ground truth -------------------------------------------------------
     def surface_normal_at(self, point: npt.ArrayLike) -> FloatArray:

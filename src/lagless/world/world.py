@@ -65,6 +65,27 @@ def _name_id(model: mujoco.MjModel, kind: mujoco.mjtObj, count: int, name: str, 
     return i
 
 
+def list_contacts(model: mujoco.MjModel, data: mujoco.MjData, geom_names: Sequence[str]) -> list[Contact]:
+    """Every active contact of ``data`` as a :class:`Contact`, geoms named by ``geom_names``."""
+    out: list[Contact] = []
+    c6 = np.zeros(6)
+    for i in range(int(data.ncon)):
+        c = data.contact[i]
+        mujoco.mj_contactForce(model, data, i, c6)
+        frame = np.asarray(c.frame, dtype=float).reshape(3, 3)
+        out.append(
+            Contact(
+                geom1=geom_names[int(c.geom1)],
+                geom2=geom_names[int(c.geom2)],
+                position=np.array(c.pos, dtype=float),
+                normal=frame[0].copy(),
+                distance=float(c.dist),
+                force=c6[:3] @ frame,
+            )
+        )
+    return out
+
+
 class World:
     """A MuJoCo model and data, with cached ids and named accessors.
 
@@ -275,25 +296,7 @@ class World:
 
     def contacts(self) -> list[Contact]:
         """Every active contact (see :class:`Contact`), as of the start of the last step."""
-        d = self.data
-        out: list[Contact] = []
-        c6 = np.zeros(6)
-        names = self._geom_names
-        for i in range(int(d.ncon)):
-            c = d.contact[i]
-            mujoco.mj_contactForce(self.model, d, i, c6)
-            frame = np.asarray(c.frame, dtype=float).reshape(3, 3)
-            out.append(
-                Contact(
-                    geom1=names[int(c.geom1)],
-                    geom2=names[int(c.geom2)],
-                    position=np.array(c.pos, dtype=float),
-                    normal=frame[0].copy(),
-                    distance=float(c.dist),
-                    force=c6[:3] @ frame,
-                )
-            )
-        return out
+        return list_contacts(self.model, self.data, self._geom_names)
 
     def body_pose(self, name: str) -> tuple[FloatArray, FloatArray]:
         """Position (3,) [m] and orientation quaternion (w, x, y, z) of a body, world frame."""
