@@ -53,7 +53,7 @@ def test_overrides_parse_and_validate():
         ("nope=1", "valid parameters: delay, count, mode, flag, inner.gain"),
         ("inner.nope=1", "unknown parameter 'inner.nope'"),
         ("delay", "NAME=VALUE"),
-        ("inner.gain=-1", "below its minimum"),
+        ("inner.gain=-1", "inner.gain=-1 N/m is below its minimum"),
     ],
 )
 def test_bad_overrides_are_refused(item, match):

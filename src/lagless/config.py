@@ -184,7 +184,12 @@ def _set(config: _C, name: str, text: str, prefix: str) -> _C:
         valid = [info.name for info in describe(config, prefix)]
         raise ConfigError(f"unknown parameter {prefix + name!r}; valid parameters: {', '.join(valid)}")
     value = _parse(prefix + name, text, type(known[name].default))
-    return dataclasses.replace(config, **{name: value})  # type: ignore[type-var]
+    try:
+        return dataclasses.replace(config, **{name: value})  # type: ignore[type-var]
+    except ConfigError as exc:
+        if prefix and str(exc).startswith(name):
+            raise ConfigError(prefix + str(exc)) from None  # name the parameter as --set does
+        raise
 
 
 def as_dict(config: object) -> dict[str, Any]:
