@@ -36,8 +36,10 @@ def test_bilateral_at_1s_delay_is_stable_and_renders_the_curvature(bilateral_run
     assert m["stable"] is True
     assert m["normal_rms_error_deg"] < 10.0
     # first contact on the badly seen side: the force initialises n, the history holds it;
-    # at the centre the camera takes over (Fig. 4's sequence, minus the trajectory phase)
-    assert m["n_source_sequence"].startswith("force>history>vision")
+    # at the centre the camera takes over, and while sliding the trajectory (Fig. 4)
+    sequence = m["n_source_sequence"]
+    assert sequence.startswith("force>history>vision")
+    assert "trajectory" in sequence.split(">", 3)[-1]
     assert m["max_model_penetration_m"] < 0.01
 
 
