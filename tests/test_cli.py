@@ -11,19 +11,11 @@ from pathlib import Path
 import pytest
 
 from lagless.cli import main
-from lagless.scenarios import NONDETERMINISTIC_METRICS
+from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS
 from lagless.scenarios.direct import DirectScenario
 
 SHORT = ["--duration", "0.3"]
-REQUIRED_METRICS = {
-    "stable",
-    "max_operator_force_N",
-    "packet_rate_forward_hz",
-    "packet_rate_backward_hz",
-    "bitrate_forward_bps",
-    "bitrate_backward_bps",
-    "real_time_factor",
-}
+REQUIRED_METRICS = set(STANDARD_METRICS)
 FORCE_METRICS = ("max_operator_force_N", "force_error_rms_N")
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -20,10 +21,12 @@ from lagless.estimation import (
     HistorySource,
     PlaneEstimator,
     PlaneEstimatorParams,
+    PlaneFit,
     SourceEstimate,
     VisionPlaneSource,
     contact_position,
     fit_plane,
+    fit_plane_reference,
     force_normal,
     select,
 )
@@ -186,31 +189,33 @@ def test_fit_plane_recovers_a_known_plane(seed: int) -> None:
     assert fit.normal @ fit.point + fit.offset == pytest.approx(0.0, abs=1e-12)
 
 
-def test_fit_plane_is_deterministic() -> None:
+@pytest.mark.parametrize("fit", [fit_plane, fit_plane_reference])
+def test_fit_plane_is_deterministic(fit: Callable[..., PlaneFit]) -> None:
     pts, _, _ = _plane_cloud(7)
-    a = fit_plane(pts, 0.003, rng=np.random.default_rng(3))
-    b = fit_plane(pts, 0.003, rng=np.random.default_rng(3))
+    a = fit(pts, 0.003, rng=np.random.default_rng(3))
+    b = fit(pts, 0.003, rng=np.random.default_rng(3))
     assert np.array_equal(a.normal, b.normal) and a.offset == b.offset
     assert np.array_equal(a.inliers, b.inliers)
-    assert np.array_equal(fit_plane(pts, 0.003).normal, fit_plane(pts, 0.003).normal)
+    assert np.array_equal(fit(pts, 0.003).normal, fit(pts, 0.003).normal)
 
 
-def test_fit_plane_rejects_bad_input() -> None:
+@pytest.mark.parametrize("fit", [fit_plane, fit_plane_reference])
+def test_fit_plane_rejects_bad_input(fit: Callable[..., PlaneFit]) -> None:
     line = np.outer(np.linspace(0.0, 1.0, 20), (1.0, 2.0, 3.0))
     for data in (np.empty((0, 3)), np.ones((2, 3)), line, np.ones((10, 3))):
         with pytest.raises(DegenerateInput):
-            fit_plane(data, 0.01)
+            fit(data, 0.01)
     pts, _, _ = _plane_cloud(0, n=50)
     pts[3, 1] = math.nan
     with pytest.raises(DegenerateInput):
-        fit_plane(pts, 0.01)
+        fit(pts, 0.01)
     for threshold in (0.0, -1.0, math.nan):
         with pytest.raises(ConfigError):
-            fit_plane(np.eye(3), threshold)
+            fit(np.eye(3), threshold)
     with pytest.raises(ConfigError):
-        fit_plane(np.ones((5, 2)), 0.01)
+        fit(np.ones((5, 2)), 0.01)
     with pytest.raises(ConfigError):
-        fit_plane(np.eye(3), 0.01, max_iterations=0)
+        fit(np.eye(3), 0.01, max_iterations=0)
 
 
 @settings(max_examples=50, deadline=None)

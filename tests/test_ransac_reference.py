@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from lagless.errors import ConfigError
-from lagless.estimation import DegenerateInput, PlaneFit, fit_plane, fit_plane_reference
+from lagless.estimation import PlaneFit, fit_plane, fit_plane_reference
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
@@ -65,29 +64,3 @@ def test_reference_agrees_with_fit_plane(seed: int) -> None:
     centre = pts[ours.inliers & reference.inliers].mean(axis=0)
     assert _gap_at(ours, reference, centre) < 0.001
     assert abs(ours.inlier_ratio - reference.inlier_ratio) < 0.05
-
-
-def test_reference_is_deterministic() -> None:
-    pts, _, _ = _plane_cloud(7)
-    a = fit_plane_reference(pts, 0.003, rng=np.random.default_rng(3))
-    b = fit_plane_reference(pts, 0.003, rng=np.random.default_rng(3))
-    assert np.array_equal(a.normal, b.normal) and a.offset == b.offset
-    assert np.array_equal(fit_plane_reference(pts, 0.003).normal, fit_plane_reference(pts, 0.003).normal)
-
-
-def test_reference_rejects_bad_input() -> None:
-    line = np.outer(np.linspace(0.0, 1.0, 20), (1.0, 2.0, 3.0))
-    for data in (np.empty((0, 3)), np.ones((2, 3)), line, np.ones((10, 3))):
-        with pytest.raises(DegenerateInput):
-            fit_plane_reference(data, 0.01)
-    pts, _, _ = _plane_cloud(0, n=50)
-    pts[3, 1] = math.nan
-    with pytest.raises(DegenerateInput):
-        fit_plane_reference(pts, 0.01)
-    for threshold in (0.0, -1.0, math.nan):
-        with pytest.raises(ConfigError):
-            fit_plane_reference(np.eye(3), threshold)
-    with pytest.raises(ConfigError):
-        fit_plane_reference(np.ones((5, 2)), 0.01)
-    with pytest.raises(ConfigError):
-        fit_plane_reference(np.eye(3), 0.01, max_iterations=0)

@@ -5,7 +5,7 @@ import pytest
 
 from lagless.config import apply_overrides, describe
 from lagless.errors import ConfigError
-from lagless.scenarios import NONDETERMINISTIC_METRICS, get_scenario, scenarios
+from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, get_scenario, scenarios
 
 
 @pytest.mark.parametrize("name", sorted(scenarios()))
@@ -22,15 +22,7 @@ def test_same_seed_same_result(name):
     for key, values in first.series.items():
         assert np.array_equal(values, second.series[key], equal_nan=True), key
     assert any(not np.array_equal(v, other.series[k], equal_nan=True) for k, v in first.series.items())
-    for key in (
-        "stable",
-        "max_operator_force_N",
-        "packet_rate_forward_hz",
-        "packet_rate_backward_hz",
-        "bitrate_forward_bps",
-        "bitrate_backward_bps",
-        "real_time_factor",
-    ):
+    for key in STANDARD_METRICS:
         assert key in first.metrics, key
 
 

@@ -56,14 +56,12 @@ class DirectFeedback:
         self.force_scale = force_scale
         self._newest = -np.inf
         self._force = np.zeros(3)
-        self.robot_state: RobotState | None = None  # the newest state received
 
     def on_packet(self, packet: Packet) -> None:
         msg = packet.message
         if isinstance(msg, RobotState) and packet.send_time > self._newest:
             self._newest = packet.send_time
             self._force = np.multiply(msg.force, self.force_scale)
-            self.robot_state = msg
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         return self._force

@@ -12,9 +12,9 @@ stays within a small tolerance (default 0.05 J), and every force stayed finite.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+
+from lagless.link import ChannelStats
 
 __all__ = ["energy_generated", "link_metrics", "port_energy", "rms"]
 
@@ -45,7 +45,7 @@ def rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values * values)))
 
 
-def link_metrics(forward: Any, backward: Any, duration: float) -> dict[str, float]:
+def link_metrics(forward: ChannelStats, backward: ChannelStats, duration: float) -> dict[str, float]:
     """Packet and bit rates, loss and latency of both link directions.
 
     forward, backward: the :class:`~lagless.link.ChannelStats` of each direction;

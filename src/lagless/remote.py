@@ -175,7 +175,7 @@ class PlaneRemoteSide:
     def _encoders(self) -> tuple[np.ndarray, np.ndarray]:
         """Tip position [m] and velocity [m/s], x/y world, from the motor encoders and the
         arm's rigid kinematics (the arm's compliance and backlash make them err)."""
-        q = self.world.joint_positions()
+        q = self.joint_positions = self.world.joint_positions()
         position = self.kinematics.tip(q)
         velocity = self.kinematics.jacobian(q) @ self.world.joint_velocities()
         return position, velocity
@@ -196,7 +196,8 @@ class PlaneRemoteSide:
         force = hybrid_force(
             self.gains, self.task_position, self.task_force, self.position, self.velocity, normal
         )
-        self.world.apply_joint_torques(self.controller.torques(self.world.joint_positions(), force))
+        # The encoders as read after the last physics step: nothing has moved since.
+        self.world.apply_joint_torques(self.controller.torques(self.joint_positions, force))
 
     def capture(self, tick: int, t: float) -> None:
         """At the stereo rate: take a disparity image for the next estimation step."""

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 from lagless.errors import ConfigError
-from lagless.scenarios.base import NONDETERMINISTIC_METRICS, ProgressFn, Scenario
+from lagless.scenarios.base import NONDETERMINISTIC_METRICS, STANDARD_METRICS, ProgressFn, Scenario
 from lagless.scenarios.direct import DirectScenario
 from lagless.scenarios.willaert import WillaertBilateral, WillaertEstimator
 
-__all__ = ["NONDETERMINISTIC_METRICS", "ProgressFn", "Scenario", "get_scenario", "scenarios"]
+__all__ = [
+    "NONDETERMINISTIC_METRICS",
+    "STANDARD_METRICS",
+    "ProgressFn",
+    "Scenario",
+    "get_scenario",
+    "scenarios",
+]
 
 
 def scenarios() -> dict[str, Scenario]:

@@ -7,13 +7,24 @@ from typing import Any, Protocol
 
 from lagless.results import RunResult
 
-__all__ = ["NONDETERMINISTIC_METRICS", "ProgressFn", "Scenario"]
+__all__ = ["NONDETERMINISTIC_METRICS", "STANDARD_METRICS", "ProgressFn", "Scenario"]
 
 ProgressFn = Callable[[float], None]
 """Called during a run with the fraction done, in [0, 1]."""
 
 NONDETERMINISTIC_METRICS = frozenset({"real_time_factor", "wall_time_s"})
 """Metrics that measure the machine, not the run: the only ones a seed does not fix."""
+
+STANDARD_METRICS = (
+    "stable",
+    "max_operator_force_N",
+    "packet_rate_forward_hz",
+    "packet_rate_backward_hz",
+    "bitrate_forward_bps",
+    "bitrate_backward_bps",
+    "real_time_factor",
+)
+"""Metrics that every scenario reports (documented in the README)."""
 
 
 class Scenario(Protocol):
