@@ -183,6 +183,7 @@ BAD_INPUT = {
     "--set rate not 1000/n": ["run", "direct", "--set", "command_rate=300"],
     "malformed --set, no =": ["run", "direct", "--set", "wall_stiffness"],
     "malformed --set, no name": ["run", "direct", "--set", "=5"],
+    "serve --priority unknown": ["serve", "local", "direct", "--connect", "tcp/h:1", "--priority", "high"],
     "bench --repeat 0": ["bench", "--repeat", "0"],
     "bench --repeat negative": ["bench", "--repeat", "-2"],
     "missing subcommand": [],

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from filterpy.kalman import UnscentedKalmanFilter
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import signal
@@ -24,11 +25,12 @@ from lagless.estimation.pod_state import (
     PodTruth,
     PodUKF,
     PodUKFParams,
+    _SigmaBatchUKF,
     butterworth_coefficients,
     compare_estimators,
     model_state,
 )
-from lagless.models.pod import PodParams, pod_dynamics
+from lagless.models.pod import PodParams, free_pod_dynamics, pod_dynamics
 from lagless.sensors.fiducial import FiducialParams, FiducialReading, FiducialTracker, wrap_angle
 
 POD = PodParams()  # m = 1.3 kg, I_zz = 0.0026 kg·m², a = (-0.035, 0.06) cm/s²
@@ -368,3 +370,40 @@ def test_bad_parameters_are_refused() -> None:
     tracker_params = FiducialParams(position_noise=0.004, yaw_noise=0.0)
     p = PodUKFParams.for_tracker(tracker_params, accel_noise=0.02)
     assert (p.position_noise, p.yaw_noise, p.accel_noise) == (0.004, 1e-6, 0.02)
+
+
+# --- the sigma points propagated together equal filterpy's one-by-one loop ---------------
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(st.tuples(*(st.floats(-50.0, 50.0) for _ in range(6))), min_size=1, max_size=13),
+    st.sampled_from(("physical", "printed")),
+)
+def test_free_pod_dynamics_is_pod_dynamics_row_by_row(rows: list[tuple[float, ...]], convention: str) -> None:
+    pod = PodParams(convention=convention)
+    states = np.array(rows)
+    expected = np.array([pod_dynamics(x, pod) for x in states])
+    np.testing.assert_allclose(free_pod_dynamics(states, pod), expected, rtol=1e-13, atol=1e-15)
+
+
+def test_ukf_with_sigma_points_propagated_together_equals_filterpys_loop(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    _, readings = _pushed_pod(11)
+
+    def run() -> np.ndarray:
+        ukf = PodUKF()
+        out = []
+        for r in readings:
+            e = ukf.update(r)
+            out.append((e.t, e.x, e.y, e.yaw, e.vx, e.vy, e.yaw_rate))
+        return np.array(out)
+
+    batched = run()
+    monkeypatch.setattr(
+        _SigmaBatchUKF, "compute_process_sigmas", UnscentedKalmanFilter.compute_process_sigmas
+    )
+    plain = run()
+    assert np.isfinite(batched[-50:]).all()
+    np.testing.assert_allclose(batched, plain, rtol=1e-9, atol=1e-12, equal_nan=True)

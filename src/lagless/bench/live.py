@@ -5,6 +5,11 @@
   each side's lateness p50 / p99 / max and its share of missed deadlines (a tick that
   started more than one tick late), read from its ``metrics.json``. Target for the local
   (haptic) loop: p99 < 0.5 ms and < 0.1 % missed, with both sides running.
+* The same for ``direct`` with both loop threads at the ordinary policy (``--priority
+  normal``), beside the default real-time one (:mod:`lagless.priority`).
+* The machine's floor: an empty 1 kHz loop (the same pacing, nothing to do in a tick), alone,
+  at the local loop's real-time priority, for as long; what it misses is this machine's doing,
+  not lagless's (a virtual machine's vCPU paused by its host shows here as in the live runs).
 * The same for the point-cloud MMT of ``xu_exploration`` (its whole 16.5 s exploration, at
   its 1 s round trip), whose remote side runs the ToF pipeline and whose local side
   decodes the depth maps and builds the KD-trees in threads beside the haptic loop.
@@ -22,6 +27,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -49,14 +55,19 @@ _XU_SECONDS = 16.5  # [s]: the whole exploration of xu_exploration
 
 
 def _serve_pair(
-    seconds: float, folder: Path, scenario: str = "direct", settings: tuple[str, ...] = ("--delay", "0.1")
+    seconds: float,
+    folder: Path,
+    scenario: str = "direct",
+    settings: tuple[str, ...] = ("--delay", "0.1"),
+    priority: str = "realtime",
 ) -> dict[str, dict[str, Any]]:
-    """Both sides of ``scenario`` as processes for ``seconds``; each side's metrics."""
+    """Both sides of ``scenario`` as processes for ``seconds``, their loops at ``priority``;
+    each side's metrics."""
     folder.mkdir(parents=True, exist_ok=True)
     key = folder / "psk.key"
     key.write_text(secrets.token_hex(32) + "\n")
     endpoint = _free_endpoint()
-    common = ["--duration", f"{seconds:g}", "--key-file", str(key), *settings]
+    common = ["--duration", f"{seconds:g}", "--key-file", str(key), "--priority", priority, *settings]
     procs = {}
     for side, where in (("remote", ["--listen", endpoint]), ("local", ["--connect", endpoint])):
         command = [sys.executable, "-m", "lagless.cli", "serve", side, scenario, *where, *common]
@@ -106,6 +117,26 @@ def transport_latency(packets: int = 3000) -> dict[str, Any]:
     return {**percentiles(np.array(latencies)), "sent": packets, "received": len(latencies)}
 
 
+def empty_loop(seconds: float, priority: str = "realtime") -> dict[str, float]:
+    """The lateness of an empty 1 kHz loop in this process for ``seconds`` [s], its thread at
+    ``priority`` (as the local side's): the machine's floor (module docstring)."""
+    from lagless.clock import ticks_for
+    from lagless.live.pacing import HAPTIC_SPIN_S, PacedLoop
+    from lagless.priority import loop_priority
+
+    paced = PacedLoop(HAPTIC_SPIN_S)
+    with loop_priority(priority, "local"):
+        timing = paced.run(ticks_for(seconds), time.perf_counter() + 0.01, threading.Event())
+    late = timing.lateness
+    assert late is not None
+    return {
+        "lateness_p50_ms": 1e3 * late.p50_s,
+        "lateness_p99_ms": 1e3 * late.p99_s,
+        "lateness_max_ms": 1e3 * late.max_s,
+        "missed_share": late.missed / max(late.ticks, 1),
+    }
+
+
 def _lateness(m: dict[str, Any]) -> dict[str, float]:
     return {
         "lateness_p50_ms": 1e3 * float(m["lateness_p50_s"]),
@@ -118,11 +149,14 @@ def _lateness(m: dict[str, Any]) -> dict[str, float]:
 def live_rows(seconds: float = 60.0) -> dict[str, Any]:
     """The rows of the live table (see the module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
+        floor = empty_loop(seconds)
         sides = _serve_pair(seconds, Path(tmp) / "direct")
+        normal = _serve_pair(seconds, Path(tmp) / "direct-normal", priority="normal")
         xu = _serve_pair(_XU_SECONDS, Path(tmp) / "xu", "xu_exploration", ("--set", "wave_comparison=false"))
-    rows: dict[str, Any] = {"seconds": seconds}
+    rows: dict[str, Any] = {"seconds": seconds, "empty_loop": floor}
     for side, m in sides.items():
         rows[side] = _lateness(m)
+    rows["normal_priority"] = {side: _lateness(m) for side, m in normal.items()}
     rows["xu_exploration"] = {side: _lateness(m) for side, m in xu.items()}
     local = rows["local"]
     rows["target"] = {
@@ -144,7 +178,12 @@ def print_live(console: Console, rows: dict[str, Any]) -> None:
     )
     for column in ("what", "p50", "p99", "max", "missed"):
         table.add_column(column, justify="left" if column == "what" else "right")
-    runs = [(f"direct ({rows['seconds']:g} s)", side, rows[side]) for side in ("local", "remote")]
+    runs = [(f"empty loop, alone ({rows['seconds']:g} s): the machine's floor", "its", rows["empty_loop"])]
+    runs += [(f"direct ({rows['seconds']:g} s)", side, rows[side]) for side in ("local", "remote")]
+    runs += [
+        (f"direct ({rows['seconds']:g} s), --priority normal", side, rows["normal_priority"][side])
+        for side in ("local", "remote")
+    ]
     runs += [
         (f"xu_exploration ({_XU_SECONDS:g} s)", side, rows["xu_exploration"][side])
         for side in ("local", "remote")

@@ -32,7 +32,7 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from lagless.config import check, param
 from lagless.errors import ConfigError
-from lagless.models.pod import PodParams, pod_dynamics
+from lagless.models.pod import PodParams, free_pod_dynamics, pod_dynamics
 from lagless.sensors.fiducial import FiducialParams, FiducialReading, wrap_angle
 
 __all__ = [
@@ -422,6 +422,12 @@ class PodUKF:
         out[_YAW] = wrap_angle(float(out[_YAW]))
         return out
 
+    def _fx_many(self, sigmas: FloatArray, dt: float) -> FloatArray:
+        """:meth:`_fx` of every row of ``sigmas`` (N, 6), in one vectorised pass."""
+        out = _rk4(lambda x: free_pod_dynamics(x, self.pod), sigmas, dt, self.params.max_step)
+        out[:, _YAW] = np.mod(out[:, _YAW] + math.pi, 2.0 * math.pi) - math.pi  # wrap_angle, on a column
+        return out
+
     def _q(self, dt: float, theta: float) -> FloatArray:
         """The process noise covariance (6, 6) over dt [s] (see the class docstring).
 
@@ -443,7 +449,8 @@ class PodUKF:
         points = MerweScaledSigmaPoints(
             6, alpha=1.0, beta=2.0, kappa=0.0, sqrt_method=_sqrt, subtract=_residual
         )
-        ukf = UnscentedKalmanFilter(
+        ukf = _SigmaBatchUKF(
+            self._fx_many,
             dim_x=6,
             dim_z=3,
             dt=0.0,
@@ -528,6 +535,20 @@ class PodUKF:
         return PodStateEstimate(
             t, float(x[0]), float(x[1]), theta, float(vw[0]), float(vw[1]), float(x[5]), valid
         )
+
+
+class _SigmaBatchUKF(UnscentedKalmanFilter):  # type: ignore[misc]
+    """filterpy's filter with its sigma points propagated all at once by ``fx_many(sigmas
+    (N, n), dt) -> (N, n)`` rather than one ``fx`` call each (filterpy's loop); the same
+    process model, about a tenth of the predict step's cost."""
+
+    def __init__(self, fx_many: Callable[[FloatArray, float], FloatArray], **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._fx_many = fx_many
+
+    def compute_process_sigmas(self, dt: float, fx: Any = None, **fx_args: Any) -> None:
+        sigmas = self.points_fn.sigma_points(self.x, self.P)
+        self.sigmas_f = self._fx_many(sigmas, dt)
 
 
 # --- comparison ------------------------------------------------------------------------

@@ -20,6 +20,8 @@ differ, on both sides, naming the difference):
   by ``python -c "import secrets; print(secrets.token_hex(32))"``), the same file on both
   machines; without it the command refuses to start unless ``--insecure`` is given;
 * ``--session NAME``: the session name; runs with different names never hear each other;
+* ``--priority realtime|normal``: the loop thread's scheduling (default realtime: Linux's
+  ``SCHED_FIFO`` where this process may use it, else normal; :mod:`lagless.priority`);
 * ``--out DIR``: write this side's ``metrics.json``, ``run.mcap`` and figures there (two
   sides on one machine need two folders).
 
@@ -34,6 +36,8 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from lagless.priority import PRIORITIES
 
 __all__ = ["add_serve_parser", "serve_command"]
 
@@ -67,6 +71,12 @@ def add_serve_parser(sub: Any, *, seconds: Callable[[str], float], seed: Callabl
     s.add_argument("--insecure", action="store_true", help="run without packet authentication")
     s.add_argument("--session", default="default", help="session name (default: default)")
     s.add_argument("--out", type=Path, help="write this side's metrics.json, run.mcap and figures here")
+    s.add_argument(
+        "--priority",
+        choices=PRIORITIES,
+        default="realtime",
+        help="the loop thread's scheduling: realtime where allowed (default), or normal",
+    )
     s.add_argument("--tls-root-ca", type=Path, help="tls/ endpoint: the authority's certificate (PEM)")
     s.add_argument("--tls-cert", type=Path, help="tls/ endpoint: this side's certificate (PEM)")
     s.add_argument("--tls-key", type=Path, help="tls/ endpoint: this side's private key (PEM)")
@@ -94,6 +104,7 @@ def serve_command(args: argparse.Namespace) -> None:
         tls_root_ca=args.tls_root_ca,
         tls_certificate=args.tls_cert,
         tls_key=args.tls_key,
+        priority=args.priority,
     )
     if options.psk is None:
         print(

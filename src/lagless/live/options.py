@@ -22,6 +22,7 @@ from lagless.errors import ConfigError
 from lagless.link import ChannelConfig, SecretBytes, load_key_file
 from lagless.link.zenoh_pipe import TlsConfig, key_expr, parse_endpoint
 from lagless.live.registry import get_servable
+from lagless.priority import PRIORITIES
 from lagless.safety import SafetyParams
 
 __all__ = ["SIDES", "LiveParams", "ServeOptions", "resolve_options"]
@@ -58,6 +59,8 @@ class ServeOptions:
     peer_timeout: how long to wait for the peer once the transport is open [s] (None: as
         long as it takes, for a listener)
     tls: the PEM files of a ``tls/`` endpoint (Zenoh's own TLS; None: none)
+    priority: "realtime" (the loop thread at a real-time policy where the system allows it,
+        :mod:`lagless.priority`) or "normal"
     """
 
     side: str
@@ -75,6 +78,7 @@ class ServeOptions:
     connect_timeout: float = 10.0
     peer_timeout: float | None = None
     tls: TlsConfig | None = None
+    priority: str = "realtime"
 
     def agreed(self) -> dict[str, Any]:
         """What both sides must agree on, as the handshake compares it."""
@@ -99,6 +103,7 @@ def resolve_options(
     tls_root_ca: Path | None = None,
     tls_certificate: Path | None = None,
     tls_key: Path | None = None,
+    priority: str = "realtime",
 ) -> ServeOptions:
     """:class:`ServeOptions` from command-line values; a bad one is a one-line
     :class:`~lagless.errors.ConfigError`. The key file is read here (and never shown)."""
@@ -107,6 +112,8 @@ def resolve_options(
     if side not in SIDES:
         raise ConfigError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
     get_servable(scenario)
+    if priority not in PRIORITIES:
+        raise ConfigError(f"priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
     if (listen is None) == (connect is None):
         raise ConfigError("give exactly one of --listen ENDPOINT and --connect ENDPOINT")
     endpoint = str(parse_endpoint(listen if listen is not None else connect))  # type: ignore[arg-type]
@@ -147,4 +154,5 @@ def resolve_options(
         psk=psk,
         out=out,
         tls=tls,
+        priority=priority,
     )

@@ -46,6 +46,7 @@ from lagless.live.session import LiveSession, SessionClock, open_session
 from lagless.live.status import StatusLine
 from lagless.live.stop import stop_on_signals
 from lagless.metrics import link_metrics
+from lagless.priority import loop_priority
 from lagless.recorder import Recorder
 from lagless.results import MetricValue, RunResult, check_writable
 
@@ -174,7 +175,9 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
                 if line is not None:
                     log(line)
 
-            timing = paced.run(n, clock.to_perf(session.start), stop, on_poll)
+            with loop_priority(options.priority, side) as priority:
+                log(f"{name}: loop thread at {priority} priority")
+                timing = paced.run(n, clock.to_perf(session.start), stop, on_poll)
             stopped = stop.is_set()
         finally:
             gc.unfreeze()
@@ -183,7 +186,9 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
             pipe.close()
         # Still under the stop handlers: a stop request now does not cut the outputs short.
         t, series = recorder.result()
-        result = side_result(entry, options, loop, t, series, timing, session, paced.meter.start_late)
+        result = side_result(
+            entry, options, loop, t, series, timing, session, paced.meter.start_late, priority
+        )
         late = 1e3 * paced.meter.start_late
         log(f"{name}: {'stopped' if stopped else 'done'}: {_summary(timing)}; started {late:.3f} ms late")
         if options.out is not None:
@@ -238,10 +243,12 @@ def side_result(
     timing: RunTiming,
     session: LiveSession,
     start_late: float = math.nan,
+    priority: str = "normal",
 ) -> RunResult:
     """One side's :class:`RunResult`: its series, the scenario's metrics for its half, the
     link as it saw it, :func:`live_metrics`, and ``start_late_s``: how much later than
-    agreed the loop started [s]."""
+    agreed the loop started [s]; ``priority``, the loop thread's scheduling
+    (:func:`~lagless.priority.loop_priority`), goes into the config's ``live`` part."""
     loop.finish(series)
     forward, backward = loop.link_stats()
     duration = max(timing.sim_time_s, TICK)
@@ -259,6 +266,7 @@ def side_result(
         "mode": options.mode,
         "session": options.session,
         "authenticated": options.psk is not None,
+        "loop_priority": priority,
     }
     if options.side == "remote":
         live["safety"] = as_dict(options.live.safety)

@@ -34,6 +34,7 @@ from lagless.estimation.deprojection import RigidTransform, ToFIntrinsics, depro
 from lagless.messages import Message, ModelUpdate, OperatorCommand, Packet
 from lagless.models.point_cloud import CloudModel
 from lagless.operators.device import HapticDevice
+from lagless.priority import ordinary_priority
 from lagless.rendering.cloud_proxy import CloudProxy, CloudProxyParams, CloudRenderState
 from lagless.updating.blend import ParameterBlend
 
@@ -177,6 +178,7 @@ class CloudFeedback:
 
     def _decode_frames(self) -> None:
         """The decoding thread of a live run: the frames in their order, until None."""
+        ordinary_priority()  # never the real-time policy of a live loop that started it
         frames = self._frames
         assert frames is not None
         while (frame := frames.get()) is not None:

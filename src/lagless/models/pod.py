@@ -36,7 +36,7 @@ import numpy.typing as npt
 from lagless.config import check, param
 from lagless.errors import ConfigError
 
-__all__ = ["POD_CONVENTIONS", "POD_STATE", "PodParams", "pod_dynamics"]
+__all__ = ["POD_CONVENTIONS", "POD_STATE", "PodParams", "free_pod_dynamics", "pod_dynamics"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -123,3 +123,30 @@ def pod_dynamics(
             moment / params.izz,  # ω̇_z = M_z / I_zz
         )
     )
+
+
+def free_pod_dynamics(states: FloatArray, params: PodParams) -> FloatArray:
+    """:func:`pod_dynamics` with no force and no moment for many states at once: ``states``
+    (N, 6) as there, the derivatives (N, 6) in the same units.
+
+    The same terms in the same order as :func:`pod_dynamics`, on columns (numpy's sine and
+    cosine may differ from :mod:`math`'s in the last bit); the unscented Kalman filter
+    propagates its sigma points with it, all in one pass.
+    """
+    theta, vx, vy, wz = states[:, 2], states[:, 3], states[:, 4], states[:, 5]
+    c, s = np.cos(theta), np.sin(theta)
+    ax, ay = params.ax, params.ay
+    out = np.empty_like(states)
+    if params.convention == "printed":
+        out[:, 0] = c * vx + s * vy
+        out[:, 1] = -s * vx + c * vy
+        tilt_x, tilt_y = -(c * ax - s * ay), -(s * ax + c * ay)
+    else:
+        out[:, 0] = c * vx - s * vy
+        out[:, 1] = s * vx + c * vy
+        tilt_x, tilt_y = c * ax + s * ay, -s * ax + c * ay
+    out[:, 2] = wz
+    out[:, 3] = vy * wz + tilt_x
+    out[:, 4] = -vx * wz + tilt_y
+    out[:, 5] = 0.0
+    return out

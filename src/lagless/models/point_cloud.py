@@ -32,6 +32,7 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from lagless.errors import ConfigError
+from lagless.priority import ordinary_priority
 
 __all__ = ["CloudModel", "CloudSnapshot", "build_tree"]
 
@@ -196,6 +197,7 @@ class CloudModel:
             self._snapshot = CloudSnapshot(points, tree, old.revision + 1, old.offset)  # the swap
 
     def _run(self) -> None:
+        ordinary_priority()  # never the real-time policy of a live loop that started it
         while True:
             with self._work:
                 self._work.wait_for(lambda: self._pending is not None or self._closed)
