@@ -65,6 +65,24 @@ def test_jacobian_matches_finite_differences(q):
     np.testing.assert_allclose(KIN.jacobian(q), numeric, atol=1e-8)
 
 
+@given(workspace_q, rates)
+def test_velocity_is_the_jacobian_times_the_rates(q, qdot):
+    np.testing.assert_allclose(KIN.velocity(q, qdot), KIN.jacobian(q) @ qdot, rtol=1e-12, atol=1e-15)
+
+
+wide_q = st.tuples(*(st.floats(-4.0, 4.0) for _ in range(3))).map(np.array)
+
+
+@given(wide_q, rates)
+def test_hard_stops_are_the_clamp_and_stop_only_what_they_clamp(q, qdot):
+    d = PhantomDynamics(P)
+    d.q, d.qdot = q.copy(), qdot.copy()
+    d._hard_stops()
+    np.testing.assert_array_equal(d.q, P.clamp(q))
+    moved = P.clamp(q) - q
+    np.testing.assert_array_equal(d.qdot[moved == 0], qdot[moved == 0])
+
+
 @given(workspace_q, st.floats(0.0, 0.3))
 def test_mass_matrix_is_symmetric_positive_definite_over_the_workspace(q, tip_mass):
     m = PhantomDynamics(dataclasses.replace(P, tip_mass=tip_mass)).mass_matrix(q)

@@ -69,9 +69,9 @@ class PhantomKinematics:
         q23_range: tuple[float, float] = (-55 * math.pi / 180, 65 * math.pi / 180),
     ) -> None:
         self.l1, self.l2 = float(l1), float(l2)
-        self.base = np.array(vec3(base, "base [m]"))
+        self._base = vec3(base, "base [m]")
         lo, hi = (float(v) for v in q23_range)
-        if not (self.l1 > 0 and self.l2 > 0 and np.isfinite(self.base).all()):
+        if not (self.l1 > 0 and self.l2 > 0 and all(math.isfinite(v) for v in self._base)):
             raise ConfigError(f"l1, l2 [m] must be > 0 and base [m] finite, got {l1!r}, {l2!r}, {base!r}")
         if not (-math.pi / 2 < lo < hi < math.pi / 2):
             raise ConfigError(f"q23_range [rad] must be lo < hi within (-π/2, π/2), got {q23_range!r}")
@@ -83,6 +83,11 @@ class PhantomKinematics:
         """The kinematics of the arm described by ``params``."""
         return cls(params.l1, params.l2, base, (params.q23_min, params.q23_max))
 
+    @property
+    def base(self) -> FloatArray:
+        """The shoulder point (3,) world [m]."""
+        return np.array(self._base)
+
     def _distance(self, elbow: float) -> float:
         return math.sqrt(self.l1**2 + self.l2**2 + 2 * self.l1 * self.l2 * math.cos(elbow))
 
@@ -90,9 +95,25 @@ class PhantomKinematics:
         """The end-effector position (3,) world [m] at joint angles ``q`` (3,) [rad]."""
         q1, q2, q3 = vec3(q, "q [rad]")
         r = self.l1 * math.cos(q2) + self.l2 * math.sin(q3)
-        local = (r * math.cos(q1), r * math.sin(q1), self.l1 * math.sin(q2) - self.l2 * math.cos(q3))
-        out: FloatArray = self.base + np.array(local)
-        return out
+        bx, by, bz = self._base
+        height = self.l1 * math.sin(q2) - self.l2 * math.cos(q3)
+        return np.array((bx + r * math.cos(q1), by + r * math.sin(q1), bz + height))
+
+    def velocity(self, q: npt.ArrayLike, qdot: npt.ArrayLike) -> FloatArray:
+        """The end-effector velocity ``J(q) q̇`` (3,) world [m/s] (:meth:`jacobian`'s product,
+        in plain floats)."""
+        q1, q2, q3 = vec3(q, "q [rad]")
+        w1, w2, w3 = vec3(qdot, "qdot [rad/s]")
+        c1, s1 = math.cos(q1), math.sin(q1)
+        r = self.l1 * math.cos(q2) + self.l2 * math.sin(q3)
+        a, b = -self.l1 * math.sin(q2), self.l2 * math.cos(q3)
+        return np.array(
+            (
+                -r * s1 * w1 + a * c1 * w2 + b * c1 * w3,
+                r * c1 * w1 + a * s1 * w2 + b * s1 * w3,
+                self.l1 * math.cos(q2) * w2 + self.l2 * math.sin(q3) * w3,
+            )
+        )
 
     def jacobian(self, q: npt.ArrayLike) -> FloatArray:
         """``∂p/∂q`` (3, 3) [m/rad] at ``q`` (3,) [rad]: end-effector velocity = J @ q̇."""
@@ -117,8 +138,9 @@ class PhantomKinematics:
         radially from the shoulder onto the reach's nearest bound. Joint ranges other than the
         parallelogram's are not checked here (see :meth:`PhantomParams.clamp`).
         """
-        with np.errstate(over="ignore", invalid="ignore"):
-            dx, dy, dz = (np.array(vec3(point, "point [m]")) - self.base).tolist()
+        px, py, pz = vec3(point, "point [m]")
+        bx, by, bz = self._base
+        dx, dy, dz = px - bx, py - by, pz - bz  # plain floats: an overflow is inf, no warning
         r = math.hypot(dx, dy)
         q1 = math.atan2(dy, dx) if r > 1e-12 else float(q1_ref)
         dist = math.hypot(r, dz)
@@ -185,11 +207,11 @@ class VirtualRobot:
         the joint limits. A NaN or infinite position is refused: the last target is held and
         False is returned. A wrong shape raises :class:`ConfigError`.
         """
-        p = np.array(vec3(position, "position [m]"))
+        x, y, z = vec3(position, "position [m]")
         try:
-            if not np.isfinite(p).all():
+            if not math.isfinite(x + y + z):
                 raise ConfigError("not finite")
-            q = self.kinematics.inverse(p, clamp=True, q1_ref=float(self.q_target[0]))
+            q = self.kinematics.inverse((x, y, z), clamp=True, q1_ref=float(self.q_target[0]))
         except ConfigError:  # NaN, infinite, or so large that the offset from the base overflows
             self.rejected_targets += 1
             return False
@@ -227,8 +249,7 @@ class VirtualRobot:
     @property
     def velocity(self) -> FloatArray:
         """The end-effector velocity ``J(q) q̇`` (3,) world [m/s]."""
-        v: FloatArray = self.kinematics.jacobian(self.dynamics.q) @ self.dynamics.qdot
-        return v
+        return self.kinematics.velocity(self.dynamics.q, self.dynamics.qdot)
 
     @property
     def target(self) -> FloatArray:

@@ -209,7 +209,16 @@ class PhantomDynamics:
         that moves into the stop that clamped it: a perfectly plastic impact. Simplification:
         a kinematic projection, not a mass-weighted one (no impulse through M)."""
         before = self.q
-        after = self.params.clamp(before)
+        p = self.params
+        q1, q2, q3 = before.tolist()
+        if (
+            -p.q1_limit <= q1 <= p.q1_limit
+            and p.q2_min <= q2 <= p.q2_max
+            and p.q3_min <= q3 <= p.q3_max
+            and p.q23_min <= q2 - q3 <= p.q23_max
+        ):
+            return  # within the limits (most steps): clamping would change nothing
+        after = p.clamp(before)
         if np.array_equal(after, before):
             return  # within the limits: nothing to stop
         self.q = after
