@@ -1,5 +1,5 @@
-"""The local side's point-cloud model: a live run's decoding and tree-building threads give
-the same model, in the same order, as a simulation's decoding at once."""
+"""The local side's point-cloud model: a live run's decoding thread and tree-building worker
+process give the same model, in the same order, as a simulation's decoding at once."""
 
 import dataclasses
 
@@ -9,6 +9,7 @@ from lagless.codecs.stream import DepthStreamEncoder
 from lagless.estimation.deprojection import RigidTransform
 from lagless.messages import ModelUpdate, Packet
 from lagless.models.cloud import CloudFeedback, cloud_update, properties_update
+from lagless.models.point_cloud import ProcessTreeBuilder, build_tree
 from lagless.rendering.cloud_proxy import CloudProxyParams
 
 INTRINSICS = (100.0, 100.0, 39.5, 29.5)  # fx, fy, cx, cy [px] of an 80 x 60 map
@@ -88,3 +89,20 @@ def test_an_unexpected_error_in_the_decoding_thread_drops_one_frame_only() -> No
     assert feedback.rejected == 1 and isinstance(feedback.last_error, ValueError)
     # the lost I-frame's P-frames wait for the next I-frame (never decoded wrongly)
     assert len(calls) == 6 and feedback.geometry_frames == 2
+
+
+def test_a_tree_built_in_the_worker_process_answers_as_one_built_here() -> None:
+    points = np.random.default_rng(4).normal(size=(5000, 3))
+    builder = ProcessTreeBuilder()
+    try:
+        there = builder(points)
+        again = builder(points[:100])  # the worker serves one build after another
+    finally:
+        builder.close()
+    here = build_tree(points)
+    probes = points[:50] + 0.01
+    (d_here, i_here), (d_there, i_there) = here.query(probes, k=3), there.query(probes, k=3)
+    np.testing.assert_array_equal(d_here, d_there)
+    np.testing.assert_array_equal(i_here, i_there)
+    assert sorted(here.query_ball_point(probes[0], 0.3)) == sorted(there.query_ball_point(probes[0], 0.3))
+    assert again.n == 100

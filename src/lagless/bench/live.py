@@ -12,7 +12,8 @@
   not lagless's (a virtual machine's vCPU paused by its host shows here as in the live runs).
 * The same for the point-cloud MMT of ``xu_exploration`` (its whole 16.5 s exploration, at
   its 1 s round trip), whose remote side runs the ToF pipeline and whose local side
-  decodes the depth maps and builds the KD-trees in threads beside the haptic loop.
+  decodes the depth maps in a thread beside the haptic loop and has the KD-trees built in a
+  worker process.
 * The transport's latency: one-way, on loopback, between two
   :class:`~lagless.link.zenoh_pipe.ZenohPipe` in one process (one clock), for packets of a
   command's size sent at 1 kHz; p50 and p99.

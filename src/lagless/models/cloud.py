@@ -32,7 +32,7 @@ from lagless.codecs.stream import DepthStreamDecoder
 from lagless.errors import DecodeError, LaglessError
 from lagless.estimation.deprojection import RigidTransform, ToFIntrinsics, deproject
 from lagless.messages import Message, ModelUpdate, OperatorCommand, Packet
-from lagless.models.point_cloud import CloudModel
+from lagless.models.point_cloud import CloudModel, ProcessTreeBuilder
 from lagless.operators.device import HapticDevice
 from lagless.priority import ordinary_priority
 from lagless.rendering.cloud_proxy import CloudProxy, CloudProxyParams, CloudRenderState
@@ -132,7 +132,8 @@ class CloudFeedback:
     Simulations decode each new cloud and build its KD-tree at once (``deterministic``).
     Live runs keep both off the haptic path: a decoding thread decodes the depth frames in
     their order (a P-frame needs its reference) and deprojects them, and the model's own
-    thread builds the tree and swaps it in (:class:`~lagless.models.CloudModel`); call
+    thread has the tree built in a worker process and swaps it in
+    (:class:`~lagless.models.CloudModel`, :class:`~lagless.models.point_cloud.ProcessTreeBuilder`); call
     :meth:`close` at the end to stop them. Malformed or undecodable updates are counted in
     :attr:`rejected` and ignored.
     """
@@ -146,7 +147,8 @@ class CloudFeedback:
         *,
         deterministic: bool = True,
     ) -> None:
-        self.model = CloudModel(deterministic=deterministic)
+        self._builder = None if deterministic else ProcessTreeBuilder()
+        self.model = CloudModel(deterministic=deterministic, tree_builder=self._builder)
         self.proxy = CloudProxy(self.model, proxy)
         self.blend = ParameterBlend(blend_period, k0=proxy.stiffness, mu0=proxy.friction)
         self.origin = np.asarray(origin, dtype=float)
@@ -197,6 +199,8 @@ class CloudFeedback:
             self._frames = None
             self.model.wait()
         self.model.close()
+        if self._builder is not None:
+            self._builder.close()
 
     def on_packet(self, packet: Packet) -> None:
         msg = packet.message

@@ -19,6 +19,12 @@ tree and a new offset, without a rebuild.
 For simulations, ``deterministic=True`` builds every tree synchronously inside
 :meth:`CloudModel.submit`, so which snapshot a tick sees depends on the tick only and
 runs are bit-reproducible.
+
+A background thread alone does not keep the haptic thread free: SciPy builds the tree
+without releasing the interpreter's lock, so the haptic thread cannot run for the whole
+build (4.6 ms for 19,200 points here). :class:`ProcessTreeBuilder` builds it in a worker
+process instead (:mod:`lagless.worker`) and sends it back pickled; unpickling it holds the
+lock for about 0.3 ms. Live runs use it.
 """
 
 from __future__ import annotations
@@ -33,8 +39,9 @@ from scipy.spatial import cKDTree
 
 from lagless.errors import ConfigError
 from lagless.priority import ordinary_priority
+from lagless.worker import NodeWorker
 
-__all__ = ["CloudModel", "CloudSnapshot", "build_tree"]
+__all__ = ["CloudModel", "CloudSnapshot", "ProcessTreeBuilder", "build_tree"]
 
 FloatArray = npt.NDArray[np.float64]
 TreeBuilder = Callable[[FloatArray], cKDTree]
@@ -71,6 +78,34 @@ def build_tree(points: FloatArray) -> cKDTree:
     than those of the default 16 a leaf, and faster than an unbalanced tree's, which
     builds twice as fast; the build is off the haptic path, the query is not."""
     return cKDTree(points, leafsize=32)
+
+
+class _TreeNode:
+    """The worker process's node: :func:`build_tree` of the points it is given."""
+
+    def __call__(self, points: FloatArray) -> cKDTree:
+        return build_tree(points)
+
+
+class ProcessTreeBuilder:
+    """A tree builder (for :class:`CloudModel`) that runs :func:`build_tree` in a worker
+    process, so that the build holds no lock the haptic thread needs (module notes). The
+    same points give the same tree. One build at a time; :meth:`close` when done."""
+
+    def __init__(self) -> None:
+        self._worker = NodeWorker("KD-tree", _TreeNode)
+        self._lock = threading.Lock()
+
+    def __call__(self, points: FloatArray) -> cKDTree:
+        with self._lock:
+            self._worker.submit(points)
+            tree: cKDTree = self._worker.collect()
+            return tree
+
+    def close(self) -> None:
+        """Hand the worker process back (idempotent)."""
+        with self._lock:
+            self._worker.close()
 
 
 def _frozen(array: FloatArray) -> FloatArray:
