@@ -539,8 +539,9 @@ class PodUKF:
 
 class _SigmaBatchUKF(UnscentedKalmanFilter):  # type: ignore[misc]
     """filterpy's filter with its sigma points propagated all at once by ``fx_many(sigmas
-    (N, n), dt) -> (N, n)`` rather than one ``fx`` call each (filterpy's loop); the same
-    process model, about a tenth of the predict step's cost."""
+    (N, n), dt) -> (N, n)`` rather than one ``fx`` call each (filterpy's loop; an ``fx``
+    given to ``predict`` is not used). The same process model; measured in a ``catching``
+    trial, one reading's predict and update take 0.41 ms instead of 0.63 ms."""
 
     def __init__(self, fx_many: Callable[[FloatArray, float], FloatArray], **kwargs: Any) -> None:
         super().__init__(**kwargs)

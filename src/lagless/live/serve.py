@@ -176,7 +176,7 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
                     log(line)
 
             with loop_priority(options.priority, side) as priority:
-                log(f"{name}: loop thread at {priority} priority")
+                log(f"{name}: loop thread scheduling: {priority}")
                 timing = paced.run(n, clock.to_perf(session.start), stop, on_poll)
             stopped = stop.is_set()
         finally:
