@@ -69,3 +69,16 @@ def test_an_unknown_priority_is_refused() -> None:
             insecure=True,
             priority="x",
         )
+
+
+@linux
+def test_a_refusal_is_said_and_the_loop_still_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    def refuse(*args: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    ran = False
+    with loop_priority("realtime", "local") as got:
+        ran = True
+    assert ran and got.startswith("normal (real-time refused: Operation not permitted")
+    ordinary_priority()  # a sandbox that forbids the call: the thread just stays as it is

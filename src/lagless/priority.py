@@ -48,12 +48,15 @@ def loop_priority(wanted: str, side: str) -> Iterator[str]:
     if not hasattr(os, "sched_setscheduler"):
         yield "normal (this system has no real-time scheduling)"
         return
-    before = os.sched_getscheduler(0), os.sched_getparam(0)
     priority = LOOP_PRIORITY[side]
+    refused: str | None = None
     try:
+        before = os.sched_getscheduler(0), os.sched_getparam(0)
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except OSError as e:
-        yield f"normal (real-time priority refused: {e.strerror}; it needs CAP_SYS_NICE or an rtprio limit)"
+        refused = f"normal (real-time refused: {e.strerror}; it needs CAP_SYS_NICE or an rtprio limit)"
+    if refused is not None:
+        yield refused
         return
     try:
         yield f"SCHED_FIFO {priority}"
@@ -63,6 +66,10 @@ def loop_priority(wanted: str, side: str) -> Iterator[str]:
 
 def ordinary_priority() -> None:
     """Put the calling thread at the ordinary policy (a background thread's first call, in
-    case the thread that started it runs at a real-time one); lowering is always allowed."""
+    case the thread that started it runs at a real-time one). Lowering is allowed to every
+    process; where a sandbox forbids the call altogether, the thread stays as it is."""
     if hasattr(os, "sched_setscheduler"):
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        try:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass  # no scheduling calls here: nothing was raised either
