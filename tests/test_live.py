@@ -22,6 +22,7 @@ from lagless.cli import main
 from lagless.config import apply_overrides
 from lagless.link import ChannelConfig, ChannelStats, SimulatedLink
 from lagless.live.loop_link import HOLD_LIMIT, LoopPipe
+from lagless.live.merge import merge_sides
 from lagless.live.start import StartAgreement, StartSync
 from lagless.messages import encode
 from lagless.safety import Heartbeat
@@ -141,6 +142,8 @@ def test_live_run_agrees_with_the_simulated_run(tmp_path: Path, delay: float) ->
     small: the largest operator and contact forces within 10 %, the time in contact within
     0.05 s. At 0.1 s it oscillates, which amplifies them: only the stable flag and the
     largest operator force (at the device's 12 N limit in both) are compared, within 10 %.
+    The two sides' outputs merged (``lagless merge``): at 0 s the position and force
+    tracking errors within 10 % (measured: 1 % apart).
     Packet rates within 5 % (the local side also sends 20 heartbeats a second: 2 %; the
     remote side's 20 a second are taken off its rate). The
     measured one-way delay: the emulated half of the delay, within -1.5 ms (a robot state
@@ -204,6 +207,13 @@ def test_live_run_agrees_with_the_simulated_run(tmp_path: Path, delay: float) ->
         # A robot state is stamped with the time after its physics step, 1 ms ahead.
         assert delay / 2 - 0.0015 <= m["one_way_delay_mean_s"] <= delay / 2 + 0.015
     assert r["watchdog_timeouts"] == 0
+    # The two halves merged: the metrics that need both sides, as the simulated run has them.
+    merged = merge_sides(tmp_path / "r", tmp_path / "l").metrics
+    print({k: (sim[k], merged[k]) for k in ("position_error_rms_m", "force_error_rms_N")})
+    assert merged["merged_samples"] == round(DURATION * 1000)
+    if delay == 0:
+        assert within(merged["position_error_rms_m"], sim["position_error_rms_m"], 0.10)
+        assert within(merged["force_error_rms_N"], sim["force_error_rms_N"], 0.10)
     # Each side wrote what a simulated run writes, for its half.
     assert {p.name for p in (tmp_path / "l").iterdir()} >= {"metrics.json", "run.mcap", "energy.png"}
     assert {p.name for p in (tmp_path / "r").iterdir()} >= {"metrics.json", "run.mcap", "position.png"}

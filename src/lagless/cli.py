@@ -102,6 +102,11 @@ def _build_parser() -> _Parser:
         "--live-seconds", type=_nonnegative, default=60.0, help="length of the live run (default 60)"
     )
 
+    mg = sub.add_parser("merge", help="put the two sides' outputs of a live run together")
+    mg.add_argument("folders", nargs=2, type=Path, metavar="DIR", help="each side's --out folder")
+    mg.add_argument("--out", type=Path, help="output folder (default: merged, beside the first DIR)")
+    mg.add_argument("--json", action="store_true", help="print the metrics as JSON on stdout")
+
     rp = sub.add_parser("reproduce", help="rerun a paper's experiments and check its claims")
     rp.add_argument("paper", choices=_PAPERS, help="the paper: " + ", ".join(_PAPERS))
     rp.add_argument("--out", type=Path, help="output folder (default runs/reproduce/PAPER)")
@@ -224,6 +229,21 @@ def _cmd_bench_live(console: Console, seconds: float, as_json: bool) -> None:
         print_live(console, rows)
 
 
+def _cmd_merge(console: Console, folders: list[Path], out: Path | None, as_json: bool) -> None:
+    from lagless.live.merge import merge_sides
+
+    out = folders[0].parent / "merged" if out is None else out
+    check_writable(out)
+    result = merge_sides(folders[0], folders[1])
+    paths = result.save(out)
+    notes = Console(stderr=True) if as_json else console
+    notes.print(f"wrote {', '.join(str(p) for p in paths.values())}", highlight=False)
+    if as_json:
+        print(json.dumps(jsonable(result.metrics), indent=2))
+    else:
+        console.print(_metrics_table(result))
+
+
 def _cmd_reproduce(console: Console, paper: str, out: Path | None, seed: int) -> None:
     from lagless.report.reproduce import PAPERS
 
@@ -261,6 +281,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 run_bench(console, duration=args.duration, repeat=args.repeat, as_json=args.json)
         elif args.command == "reproduce":
             _cmd_reproduce(console, args.paper, args.out, args.seed)
+        elif args.command == "merge":
+            _cmd_merge(console, args.folders, args.out, args.json)
         elif args.command == "serve":
             from lagless.live.cli import serve_command as _cmd_serve
 

@@ -31,10 +31,13 @@ What happens, in order (each module's notes give the details):
   receiving end's emulated impairments;
 * :mod:`~lagless.live.pacing` and :mod:`~lagless.live.status`: the 1 kHz loop at wall-clock
   pace, and a status line each second;
-* :mod:`~lagless.live.serve`: the whole of one side, and its outputs;
-  :mod:`~lagless.live.loopback`: both sides in one process over loopback, for tests.
+* :mod:`~lagless.live.serve`: the whole of one side, and its outputs (the loop thread at
+  real-time priority where allowed, :mod:`lagless.priority`);
+  :mod:`~lagless.live.loopback`: both sides in one process over loopback, for tests;
+* :mod:`~lagless.live.merge`: afterwards, both sides' outputs as one run.
 
-Only scenarios declared in :mod:`~lagless.live.registry` can be served (now: ``direct``).
+Only scenarios declared in :mod:`~lagless.live.registry` can be served (now: ``direct``
+and ``xu_exploration``).
 """
 
 __all__: list[str] = []
