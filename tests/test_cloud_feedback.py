@@ -4,13 +4,16 @@ process give the same model, in the same order, as a simulation's decoding at on
 import dataclasses
 
 import numpy as np
+import pytest
 
 from lagless.codecs.stream import DepthStreamEncoder
+from lagless.errors import LaglessError
 from lagless.estimation.deprojection import RigidTransform
 from lagless.messages import ModelUpdate, Packet
 from lagless.models.cloud import CloudFeedback, cloud_update, properties_update
 from lagless.models.point_cloud import ProcessTreeBuilder, build_tree
 from lagless.rendering.cloud_proxy import CloudProxyParams
+from lagless.worker import NodeWorker
 
 INTRINSICS = (100.0, 100.0, 39.5, 29.5)  # fx, fy, cx, cy [px] of an 80 x 60 map
 SCALE = 1e-4  # [m per count]
@@ -106,3 +109,21 @@ def test_a_tree_built_in_the_worker_process_answers_as_one_built_here() -> None:
     np.testing.assert_array_equal(i_here, i_there)
     assert sorted(here.query_ball_point(probes[0], 0.3)) == sorted(there.query_ball_point(probes[0], 0.3))
     assert again.n == 100
+
+
+def test_a_failed_worker_process_falls_back_to_building_here(monkeypatch: pytest.MonkeyPatch) -> None:
+    points = np.random.default_rng(5).normal(size=(500, 3))
+    builder = ProcessTreeBuilder()
+
+    def gone(self: NodeWorker) -> object:
+        raise LaglessError("the KD-tree process is gone (test)")
+
+    monkeypatch.setattr(NodeWorker, "collect", gone)
+    try:
+        tree = builder(points)
+        again = builder(points[:10])
+    finally:
+        builder.close()
+    assert builder.failure is not None and "gone" in str(builder.failure)
+    assert tree.n == 500 and again.n == 10
+    np.testing.assert_array_equal(tree.query(points[:5])[1], build_tree(points).query(points[:5])[1])

@@ -37,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from lagless.errors import ConfigError
+from lagless.errors import ConfigError, LaglessError
 from lagless.priority import ordinary_priority
 from lagless.worker import NodeWorker
 
@@ -90,22 +90,37 @@ class _TreeNode:
 class ProcessTreeBuilder:
     """A tree builder (for :class:`CloudModel`) that runs :func:`build_tree` in a worker
     process, so that the build holds no lock the haptic thread needs (module notes). The
-    same points give the same tree. One build at a time; :meth:`close` when done."""
+    same points give the same tree. One build at a time; :meth:`close` when done.
+
+    If the worker process fails (it cannot start, or dies), this and every later build is
+    made in the calling thread instead (the old way, with its pauses), and the failure is
+    kept in :attr:`failure`: geometry keeps coming either way."""
 
     def __init__(self) -> None:
-        self._worker = NodeWorker("KD-tree", _TreeNode)
         self._lock = threading.Lock()
+        self.failure: LaglessError | None = None
+        self._worker: NodeWorker | None = None
+        try:
+            self._worker = NodeWorker("KD-tree", _TreeNode)
+        except LaglessError as exc:
+            self.failure = exc
 
     def __call__(self, points: FloatArray) -> cKDTree:
         with self._lock:
-            self._worker.submit(points)
-            tree: cKDTree = self._worker.collect()
-            return tree
+            if self._worker is not None:
+                try:
+                    self._worker.submit(points)
+                    tree: cKDTree = self._worker.collect()
+                    return tree
+                except LaglessError as exc:
+                    self.failure, self._worker = exc, None
+            return build_tree(points)
 
     def close(self) -> None:
         """Hand the worker process back (idempotent)."""
         with self._lock:
-            self._worker.close()
+            if self._worker is not None:
+                self._worker.close()
 
 
 def _frozen(array: FloatArray) -> FloatArray:
