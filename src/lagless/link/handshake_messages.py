@@ -89,6 +89,7 @@ __all__ = [
     "config_json",
     "decode_handshake",
     "differing_parameters",
+    "flat_parameters",
     "is_handshake_message",
     "one_line",
 ]
@@ -145,12 +146,13 @@ def config_digest(config: object) -> bytes:
     return hashlib.sha256(config_json(config).encode("ascii")).digest()
 
 
-def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flat_parameters(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested config dict as ``{"group.name": value}``, the names ``--set`` takes."""
     flat: dict[str, Any] = {}
     for key, value in values.items():
         name = prefix + str(key)
         if isinstance(value, Mapping):
-            flat.update(_flatten(value, name + "."))
+            flat.update(flat_parameters(value, name + "."))
         else:
             flat[name] = value
     return flat
@@ -159,7 +161,7 @@ def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 def differing_parameters(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
     """The dotted names of the parameters that differ (in value or type) or that only one of
     the config dicts ``a`` and ``b`` has, sorted."""
-    fa, fb = _flatten(a), _flatten(b)
+    fa, fb = flat_parameters(a), flat_parameters(b)
     return sorted(
         k
         for k in fa.keys() | fb.keys()

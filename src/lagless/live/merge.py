@@ -28,6 +28,7 @@ import numpy as np
 
 from lagless.config import apply_overrides
 from lagless.errors import ConfigError, DecodeError
+from lagless.link.handshake_messages import differing_parameters, flat_parameters
 from lagless.live.registry import get_servable
 from lagless.results import MetricValue, RunResult
 
@@ -40,7 +41,6 @@ _RESERVED = ("/config", "/metrics")
 class SideOutput:
     """One side's half of a live run, read back from its folder."""
 
-    folder: Path
     scenario: str
     seed: int
     config: dict[str, Any]  # the scenario's config, as a nested dict (without "live")
@@ -98,18 +98,7 @@ def load_side(folder: str | Path) -> SideOutput:
         raise DecodeError(f"{path}: no samples")
     metrics = channels.get("/metrics", [{}])[-1] if channels.get("/metrics") else {}
     scenario, seed = str(setup["scenario"]), int(setup["seed"])
-    return SideOutput(Path(folder), scenario, seed, config, live, time, series, metrics)
-
-
-def _assignments(values: dict[str, Any], prefix: str = "") -> list[str]:
-    """``NAME=VALUE`` for every leaf of a nested config dict."""
-    out: list[str] = []
-    for name, value in values.items():
-        if isinstance(value, dict):
-            out += _assignments(value, f"{prefix}{name}.")
-        else:
-            out.append(f"{prefix}{name}={value}")
-    return out
+    return SideOutput(scenario, seed, config, live, time, series, metrics)
 
 
 def _merged_metrics(local: dict[str, Any], remote: dict[str, Any]) -> dict[str, MetricValue]:
@@ -134,9 +123,11 @@ def merge_sides(first: str | Path, second: str | Path) -> RunResult:
             f"the sides are of different runs: {local.scenario!r} seed {local.seed} (local) "
             f"against {remote.scenario!r} seed {remote.seed} (remote)"
         )
-    if local.config != remote.config:
-        differ = sorted(set(_assignments(local.config)).symmetric_difference(_assignments(remote.config)))
-        raise ConfigError(f"the sides ran with different configs: {', '.join(differ[:4])}")
+    differ = differing_parameters(local.config, remote.config)
+    if differ:
+        ours, theirs = flat_parameters(local.config), flat_parameters(remote.config)
+        named = [f"{k}={ours.get(k)} (local) / {theirs.get(k)} (remote)" for k in differ[:4]]
+        raise ConfigError(f"the sides ran with different configs: {', '.join(named)}")
     if local.live.get("session") != remote.live.get("session"):
         raise ConfigError(
             f"the sides are of different sessions: {local.live.get('session')!r} (local) "
@@ -145,7 +136,8 @@ def merge_sides(first: str | Path, second: str | Path) -> RunResult:
     from lagless.scenarios import get_scenario
 
     entry = get_servable(local.scenario)
-    config = apply_overrides(get_scenario(local.scenario).default_config(), _assignments(local.config))
+    settings = [f"{name}={value}" for name, value in flat_parameters(local.config).items()]
+    config = apply_overrides(get_scenario(local.scenario).default_config(), settings)
     n = min(local.time.size, remote.time.size)
     if not np.allclose(local.time[:n], remote.time[:n]):
         raise ConfigError("the sides' sample times differ: not the ticks of one live run")
