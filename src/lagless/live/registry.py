@@ -11,62 +11,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-from lagless.clock import Scheduler, StepFn
 from lagless.errors import ConfigError
 from lagless.link import Capabilities, ChannelConfig, Endpoint
 from lagless.results import MetricValue, RunResult
-from lagless.safety import CartesianSide
+from lagless.scenarios.halves import LocalHalf, RemoteHalf, Series
 
 __all__ = ["LiveScenario", "LocalHalf", "RemoteHalf", "get_servable", "servable"]
-
-Series = dict[str, np.ndarray]
-
-
-class RemoteHalf(Protocol):
-    """The robot site of a scenario: its world and remote side."""
-
-    @property
-    def layout(self) -> dict[str, int]:
-        """The recorded series and their widths, in the order of :meth:`row`."""
-        ...
-
-    @property
-    def remote(self) -> CartesianSide:
-        """The remote side, for the safety layer to wrap."""
-        ...
-
-    def schedule(self, scheduler: Scheduler, control: StepFn | None = None) -> None:
-        """Add the half's components, with ``control`` as the control step."""
-        ...
-
-    def row(self) -> list[float]: ...
-
-    def finish(self, series: Series) -> None:
-        """Convert the recorded series in place, once the run ended."""
-        ...
-
-    def close(self) -> None:
-        """Stop the half's workers, if any, once the run ended."""
-        ...
-
-
-class LocalHalf(Protocol):
-    """The operator's site of a scenario: the operator, the device and the local side."""
-
-    @property
-    def layout(self) -> dict[str, int]: ...
-
-    def schedule(self, scheduler: Scheduler) -> None: ...
-
-    def row(self) -> list[float]: ...
-
-    def finish(self, series: Series) -> None: ...
-
-    def close(self) -> None: ...
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from lagless.clock import TICK, Rate, Scheduler, StepFn, ticks_for
+from lagless.clock import TICK, Rate, Scheduler, StepFn
 from lagless.config import as_dict, check, group, param
 from lagless.control import CartesianController, CartesianGains
 from lagless.link import ChannelConfig, Endpoint, SimulatedLink
@@ -36,10 +36,10 @@ from lagless.operators import (
     WallTask,
     device_preset,
 )
-from lagless.recorder import Recorder
 from lagless.remote import RemoteSide
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult, narrowed
 from lagless.scenarios.base import ProgressFn
+from lagless.scenarios.halves import run_halves, schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
 from lagless.world import WallParams, World, build_wall_world
@@ -151,15 +151,9 @@ class DirectRemoteHalf:
         )
         self.remote.calibrate()
 
-    def _step_world(self, tick: int, t: float) -> None:
-        self.world.step()
-
     def schedule(self, scheduler: Scheduler, control: StepFn | None = None) -> None:
-        """Add "remote_control" (``control``, default the remote side's own), "world" and
-        "remote_sense" to ``scheduler``, at the robot control rate."""
-        scheduler.add("remote_control", "robot_control", self.remote.control if control is None else control)
-        scheduler.add("world", "robot_control", self._step_world)
-        scheduler.add("remote_sense", "robot_control", self.remote.sense)
+        """The robot site's components (:func:`~lagless.scenarios.halves.schedule_robot_site`)."""
+        schedule_robot_site(scheduler, self.remote, self.world, control)
 
     def row(self) -> list[float]:
         """This tick's values of :attr:`layout` (the robot's position in the world frame)."""
@@ -334,16 +328,7 @@ class DirectScenario:
         remote = DirectRemoteHalf(config, link.remote, sensor_rng)
         local = DirectLocalHalf(config, link.local)
 
-        n = ticks_for(config.duration)
-        recorder = Recorder(n, {**local.layout, **remote.layout}, lambda: local.row() + remote.row())
-        scheduler = Scheduler()
-        local.schedule(scheduler)
-        remote.schedule(scheduler)
-        scheduler.add("recorder", "haptics", lambda tick, t: recorder.sample(t))
-
-        report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))
-        timing = scheduler.run(n, on_progress=report, profile=profile)
-        t, recorded = recorder.result()
+        timing, t, recorded = run_halves(local, remote, config.duration, on_progress, profile)
         series = {name: recorded[name] for name in _UNITS if name in recorded}  # the usual order
         local.finish(series)
         remote.finish(series)

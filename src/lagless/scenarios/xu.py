@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from lagless.clock import Scheduler, ticks_for
 from lagless.codecs import CODECS
 from lagless.config import check, group, param
 from lagless.control import CartesianGains
@@ -27,11 +26,11 @@ from lagless.estimation.contact_properties import ContactPropertyParams
 from lagless.link import SimulatedLink
 from lagless.metrics import link_metrics, timing_metrics
 from lagless.operators import DEVICE_PRESETS, OperatorParams
-from lagless.recorder import Recorder
 from lagless.remote_cloud import CloudRemoteParams
 from lagless.rendering.cloud_proxy import CloudProxyParams
 from lagless.results import MetricValue, RunResult
 from lagless.scenarios.base import ProgressFn
+from lagless.scenarios.halves import run_halves
 from lagless.scenarios.xu_report import xu_joint_metrics, xu_local_metrics, xu_remote_metrics, xu_result
 from lagless.scenarios.xu_sides import XuLocalHalf, XuRemoteHalf, xu_link_configs, xu_streams
 from lagless.sensors.tof import ToFParams
@@ -107,19 +106,7 @@ class XuExploration:
         remote = XuRemoteHalf(config, link.remote, sensor_rng)
         local = XuLocalHalf(config, link.local)
 
-        n = ticks_for(config.duration)
-        recorder = Recorder(n, {**local.layout, **remote.layout}, lambda: local.row() + remote.row())
-        scheduler = Scheduler()
-        local.schedule(scheduler)
-        remote.schedule(scheduler)
-        scheduler.add("recorder", "haptics", lambda tick, t: recorder.sample(t))
-        report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))
-        try:
-            timing = scheduler.run(n, on_progress=report, profile=profile)
-        finally:
-            remote.close()
-            local.close()
-        t, series = recorder.result()
+        timing, t, series = run_halves(local, remote, config.duration, on_progress, profile)
         local.finish(series)
         remote.finish(series)
         wave_rate = _wave_packet_rate(config, seed) if config.wave_comparison else None

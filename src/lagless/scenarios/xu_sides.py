@@ -32,6 +32,7 @@ from lagless.models.cloud import CloudFeedback
 from lagless.operators import ContourOperator, HapticDevice
 from lagless.operators import device_preset as preset
 from lagless.remote_cloud import CloudRemoteSide, geometry_settings
+from lagless.scenarios.halves import schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.scenarios.xu_plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
 from lagless.sensors import Encoders, ForceSensor
@@ -136,15 +137,9 @@ class XuRemoteHalf:
         self.remote.calibrate()
         self._endpoint = endpoint
 
-    def _step_world(self, tick: int, t: float) -> None:
-        self.world.step()
-
     def schedule(self, scheduler: Scheduler, control: StepFn | None = None) -> None:
-        """Add "remote_control" (``control``, default the remote side's own), "world" and
-        "remote_sense" to ``scheduler``, at the robot control rate."""
-        scheduler.add("remote_control", "robot_control", self.remote.control if control is None else control)
-        scheduler.add("world", "robot_control", self._step_world)
-        scheduler.add("remote_sense", "robot_control", self.remote.sense)
+        """The robot site's components (:func:`~lagless.scenarios.halves.schedule_robot_site`)."""
+        schedule_robot_site(scheduler, self.remote, self.world, control)
 
     def row(self) -> list[float]:
         """This tick's values of :attr:`layout`."""
