@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import os
-import threading
 
 import pytest
 
 from lagless.errors import ConfigError
 from lagless.live.options import resolve_options
-from lagless.priority import LOOP_PRIORITY, loop_priority, ordinary_priority
+from lagless.priority import LOOP_PRIORITY, background_thread, loop_priority, ordinary_priority
 
 linux = pytest.mark.skipif(not hasattr(os, "sched_setscheduler"), reason="no POSIX scheduling here")
 
@@ -46,11 +45,10 @@ def test_a_background_thread_never_keeps_the_loop_policy() -> None:
     seen: list[tuple[int, int]] = []
 
     def work() -> None:
-        ordinary_priority()
         seen.append(_policy())
 
     with loop_priority("realtime", "local"):
-        worker = threading.Thread(target=work)  # started from the loop thread: inherits its policy
+        worker = background_thread(work, "test")  # started from the loop thread
         worker.start()
         worker.join()
     assert seen == [(os.SCHED_OTHER, 0)]

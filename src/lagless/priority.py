@@ -6,8 +6,9 @@ A live side's loop thread asks Linux for the ``SCHED_FIFO`` policy while its loo
 above the remote one, both above every ordinary thread, so that neither the other side's
 process nor background work (decoding, KD-tree rebuilds, Zenoh's own threads) takes the
 core the loop is about to need. Only the calling thread changes: the threads a side starts
-before its loop keep the ordinary policy, and a thread that runs background work calls
-:func:`ordinary_priority` first, so that it never inherits the loop's.
+before its loop keep the ordinary policy, and background work runs in threads made by
+:func:`background_thread`, which drop to the ordinary policy first, so that none inherits
+the loop's whichever thread starts it.
 
 Measured on a 2-core machine with both sides of ``direct`` running (``lagless bench
 --live``, 60 s each, the same hour): the local loop missed 0.32 % of its deadlines at this
@@ -22,12 +23,13 @@ policy and :func:`loop_priority` says so. ``--priority normal`` asks for nothing
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 from lagless.errors import ConfigError
 
-__all__ = ["LOOP_PRIORITY", "PRIORITIES", "loop_priority", "ordinary_priority"]
+__all__ = ["LOOP_PRIORITY", "PRIORITIES", "background_thread", "loop_priority", "ordinary_priority"]
 
 PRIORITIES = ("realtime", "normal")
 """What ``--priority`` may ask for."""
@@ -73,3 +75,14 @@ def ordinary_priority() -> None:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         except OSError:
             pass  # no scheduling calls here: nothing was raised either
+
+
+def background_thread(target: Callable[[], None], name: str) -> threading.Thread:
+    """A daemon thread (not started) that runs ``target`` at the ordinary policy, whatever
+    the policy of the thread that starts it."""
+
+    def run() -> None:
+        ordinary_priority()
+        target()
+
+    return threading.Thread(target=run, name=name, daemon=True)

@@ -197,7 +197,7 @@ class NodeWorker:
             while self._unread:
                 self._unread -= 1
                 _read(process.replies)
-        except (EOFError, OSError, pickle.UnpicklingError):
+        except (EOFError, OSError, ValueError, pickle.UnpicklingError):  # ValueError: a closed pipe
             process.stop()
             return
         self._pending = 0

@@ -34,7 +34,7 @@ from lagless.estimation.deprojection import RigidTransform, ToFIntrinsics, depro
 from lagless.messages import Message, ModelUpdate, OperatorCommand, Packet
 from lagless.models.point_cloud import CloudModel, ProcessTreeBuilder
 from lagless.operators.device import HapticDevice
-from lagless.priority import ordinary_priority
+from lagless.priority import background_thread
 from lagless.rendering.cloud_proxy import CloudProxy, CloudProxyParams, CloudRenderState
 from lagless.updating.blend import ParameterBlend
 
@@ -166,7 +166,7 @@ class CloudFeedback:
         self._decoding: threading.Thread | None = None
         if not deterministic:
             self._frames = queue.SimpleQueue()
-            self._decoding = threading.Thread(target=self._decode_frames, name="cloud-decode", daemon=True)
+            self._decoding = background_thread(self._decode_frames, "cloud-decode")
             self._decoding.start()
 
     def _add_frame(self, frame: CloudFrame) -> None:
@@ -180,7 +180,6 @@ class CloudFeedback:
 
     def _decode_frames(self) -> None:
         """The decoding thread of a live run: the frames in their order, until None."""
-        ordinary_priority()  # never the real-time policy of a live loop that started it
         frames = self._frames
         assert frames is not None
         while (frame := frames.get()) is not None:

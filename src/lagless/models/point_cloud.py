@@ -38,7 +38,7 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from lagless.errors import ConfigError, LaglessError
-from lagless.priority import ordinary_priority
+from lagless.priority import background_thread
 from lagless.worker import NodeWorker
 
 __all__ = ["CloudModel", "CloudSnapshot", "ProcessTreeBuilder", "build_tree"]
@@ -113,7 +113,8 @@ class ProcessTreeBuilder:
                     tree: cKDTree = self._worker.collect()
                     return tree
                 except LaglessError as exc:
-                    self.failure, self._worker = exc, None
+                    self.failure, worker, self._worker = exc, self._worker, None
+                    worker.close()
             return build_tree(points)
 
     def close(self) -> None:
@@ -189,7 +190,7 @@ class CloudModel:
                 raise ConfigError("this CloudModel is closed; make a new one to submit points")
             self._pending = (self._number(), cloud)
             if self._worker is None:
-                self._worker = threading.Thread(target=self._run, name="cloud-tree", daemon=True)
+                self._worker = background_thread(self._run, "cloud-tree")
                 self._worker.start()
             self._work.notify_all()
 
@@ -247,7 +248,6 @@ class CloudModel:
             self._snapshot = CloudSnapshot(points, tree, old.revision + 1, old.offset)  # the swap
 
     def _run(self) -> None:
-        ordinary_priority()  # never the real-time policy of a live loop that started it
         while True:
             with self._work:
                 self._work.wait_for(lambda: self._pending is not None or self._closed)
