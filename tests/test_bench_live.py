@@ -12,6 +12,7 @@ def test_the_empty_loop_measures_a_lateness_for_every_tick() -> None:
     floor = empty_loop(0.05)
     assert 0.0 <= floor["lateness_p50_ms"] <= floor["lateness_p99_ms"] <= floor["lateness_max_ms"]
     assert 0.0 <= floor["missed_share"] <= 1.0
+    assert floor["ticks"] == 50  # every tick of the 0.05 s at 1 kHz was paced and measured
 
 
 def test_the_table_shows_every_run() -> None:

@@ -120,7 +120,8 @@ def transport_latency(packets: int = 3000) -> dict[str, Any]:
 
 def empty_loop(seconds: float, priority: str = "realtime") -> dict[str, float]:
     """The lateness of an empty 1 kHz loop in this process for ``seconds`` [s], its thread at
-    ``priority`` (as the local side's): the machine's floor (module docstring)."""
+    ``priority`` (as the local side's): the machine's floor (module docstring); with the
+    number of ``ticks`` it ran."""
     from lagless.clock import ticks_for
     from lagless.live.pacing import HAPTIC_SPIN_S, PacedLoop
     from lagless.priority import loop_priority
@@ -130,21 +131,25 @@ def empty_loop(seconds: float, priority: str = "realtime") -> dict[str, float]:
         timing = paced.run(ticks_for(seconds), time.perf_counter() + 0.01, threading.Event())
     late = timing.lateness
     assert late is not None
+    row = _row(late.p50_s, late.p99_s, late.max_s, late.missed / max(late.ticks, 1))
+    return {**row, "ticks": float(late.ticks)}
+
+
+def _row(p50_s: float, p99_s: float, max_s: float, missed_share: float) -> dict[str, float]:
+    """One loop's row of the table [ms, share]."""
     return {
-        "lateness_p50_ms": 1e3 * late.p50_s,
-        "lateness_p99_ms": 1e3 * late.p99_s,
-        "lateness_max_ms": 1e3 * late.max_s,
-        "missed_share": late.missed / max(late.ticks, 1),
+        "lateness_p50_ms": 1e3 * p50_s,
+        "lateness_p99_ms": 1e3 * p99_s,
+        "lateness_max_ms": 1e3 * max_s,
+        "missed_share": missed_share,
     }
 
 
 def _lateness(m: dict[str, Any]) -> dict[str, float]:
-    return {
-        "lateness_p50_ms": 1e3 * float(m["lateness_p50_s"]),
-        "lateness_p99_ms": 1e3 * float(m["lateness_p99_s"]),
-        "lateness_max_ms": 1e3 * float(m["lateness_max_s"]),
-        "missed_share": float(m["missed_share"]),
-    }
+    """A side's row, from its metrics."""
+    keys = ("lateness_p50_s", "lateness_p99_s", "lateness_max_s", "missed_share")
+    p50, p99, late_max, missed = (float(m[k]) for k in keys)
+    return _row(p50, p99, late_max, missed)
 
 
 def live_rows(seconds: float = 60.0) -> dict[str, Any]:

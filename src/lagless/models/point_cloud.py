@@ -22,9 +22,9 @@ runs are bit-reproducible.
 
 A background thread alone does not keep the haptic thread free: SciPy builds the tree
 without releasing the interpreter's lock, so the haptic thread cannot run for the whole
-build (4.6 ms for 19,200 points here). :class:`ProcessTreeBuilder` builds it in a worker
-process instead (:mod:`lagless.worker`) and sends it back pickled; unpickling it holds the
-lock for about 0.3 ms. Live runs use it.
+build (here 3.4 ms for 19,200 points of a ToF surface, 5.7 ms for 19,200 random points).
+:class:`ProcessTreeBuilder` builds it in a worker process instead (:mod:`lagless.worker`)
+and sends it back pickled; unpickling it holds the lock for 0.1-0.3 ms. Live runs use it.
 """
 
 from __future__ import annotations
