@@ -112,6 +112,19 @@ def serve_pair(
     return r, Served(tmp, "local", ["--connect", endpoint, *common, *local], scenario)
 
 
+def serve_to_end(tmp: Path, common: list[str], scenario: str = "direct") -> tuple[Served, Served]:
+    """Both sides of ``scenario`` run to their end, writing to ``tmp/r`` and ``tmp/l``; each
+    must exit 0."""
+    remote, local = serve_pair(tmp, common, ["--out", str(tmp / "r")], ["--out", str(tmp / "l")], scenario)
+    try:
+        assert remote.wait(START_TIMEOUT) == 0, remote.stderr
+        assert local.wait(START_TIMEOUT) == 0, local.stderr
+    finally:
+        remote.kill()
+        local.kill()
+    return remote, local
+
+
 @pytest.fixture
 def zenoh_needed() -> None:
     pytest.importorskip("zenoh")
@@ -156,15 +169,7 @@ def test_live_run_agrees_with_the_simulated_run(tmp_path: Path, delay: float) ->
     if delay > 0:
         for setting in OPEN_LIMITS:
             common += ["--set", setting]
-    remote, local = serve_pair(
-        tmp_path, common, ["--out", str(tmp_path / "r")], ["--out", str(tmp_path / "l")]
-    )
-    try:
-        assert remote.wait(START_TIMEOUT) == 0, remote.stderr
-        assert local.wait(START_TIMEOUT) == 0, local.stderr
-    finally:
-        remote.kill()
-        local.kill()
+    remote, local = serve_to_end(tmp_path, common)
     r, lo = metrics(tmp_path / "r"), metrics(tmp_path / "l")
     scenario = DirectScenario()
     config = apply_overrides(scenario.default_config(), settings)
@@ -244,15 +249,7 @@ def test_point_cloud_mmt_runs_live_and_estimates_like_the_simulated_run(tmp_path
     common = ["--duration", str(XU_DURATION), "--key-file", str(key), "--seed", "0"]
     for setting in settings[1:]:
         common += ["--set", setting]
-    remote, local = serve_pair(
-        tmp_path, common, ["--out", str(tmp_path / "r")], ["--out", str(tmp_path / "l")], "xu_exploration"
-    )
-    try:
-        assert remote.wait(START_TIMEOUT) == 0, remote.stderr
-        assert local.wait(START_TIMEOUT) == 0, local.stderr
-    finally:
-        remote.kill()
-        local.kill()
+    serve_to_end(tmp_path, common, "xu_exploration")
     r, lo = metrics(tmp_path / "r"), metrics(tmp_path / "l")
     from lagless.scenarios import get_scenario
 
