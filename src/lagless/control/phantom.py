@@ -36,7 +36,8 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from lagless.control.phantom_dynamics import PhantomDynamics
+from lagless.control import phantom_kernels as kernels
+from lagless.control.phantom_dynamics import MAX_RATE, PhantomDynamics
 from lagless.control.phantom_params import PhantomParams, vec3
 from lagless.control.phantom_pid import PhantomJointPID, PhantomPIDGains
 from lagless.errors import ConfigError
@@ -69,7 +70,7 @@ class PhantomKinematics:
         q23_range: tuple[float, float] = (-55 * math.pi / 180, 65 * math.pi / 180),
     ) -> None:
         self.l1, self.l2 = float(l1), float(l2)
-        self._base = vec3(base, "base [m]")
+        self._base = np.array(vec3(base, "base [m]"))
         lo, hi = (float(v) for v in q23_range)
         if not (self.l1 > 0 and self.l2 > 0 and all(math.isfinite(v) for v in self._base)):
             raise ConfigError(f"l1, l2 [m] must be > 0 and base [m] finite, got {l1!r}, {l2!r}, {base!r}")
@@ -86,7 +87,7 @@ class PhantomKinematics:
     @property
     def base(self) -> FloatArray:
         """The shoulder point (3,) world [m]."""
-        return np.array(self._base)
+        return self._base.copy()
 
     def _distance(self, elbow: float) -> float:
         return math.sqrt(self.l1**2 + self.l2**2 + 2 * self.l1 * self.l2 * math.cos(elbow))
@@ -94,26 +95,14 @@ class PhantomKinematics:
     def position(self, q: npt.ArrayLike) -> FloatArray:
         """The end-effector position (3,) world [m] at joint angles ``q`` (3,) [rad]."""
         q1, q2, q3 = vec3(q, "q [rad]")
-        r = self.l1 * math.cos(q2) + self.l2 * math.sin(q3)
-        bx, by, bz = self._base
-        height = self.l1 * math.sin(q2) - self.l2 * math.cos(q3)
-        return np.array((bx + r * math.cos(q1), by + r * math.sin(q1), bz + height))
+        return np.array(kernels.tip_position(self.l1, self.l2, self._base, q1, q2, q3))
 
     def velocity(self, q: npt.ArrayLike, qdot: npt.ArrayLike) -> FloatArray:
         """The end-effector velocity ``J(q) q̇`` (3,) world [m/s] (:meth:`jacobian`'s product,
         in plain floats)."""
         q1, q2, q3 = vec3(q, "q [rad]")
         w1, w2, w3 = vec3(qdot, "qdot [rad/s]")
-        c1, s1 = math.cos(q1), math.sin(q1)
-        r = self.l1 * math.cos(q2) + self.l2 * math.sin(q3)
-        a, b = -self.l1 * math.sin(q2), self.l2 * math.cos(q3)
-        return np.array(
-            (
-                -r * s1 * w1 + a * c1 * w2 + b * c1 * w3,
-                r * c1 * w1 + a * s1 * w2 + b * s1 * w3,
-                self.l1 * math.cos(q2) * w2 + self.l2 * math.sin(q3) * w3,
-            )
-        )
+        return np.array(kernels.tip_velocity(self.l1, self.l2, q1, q2, q3, w1, w2, w3))
 
     def jacobian(self, q: npt.ArrayLike) -> FloatArray:
         """``∂p/∂q`` (3, 3) [m/rad] at ``q`` (3,) [rad]: end-effector velocity = J @ q̇."""
@@ -139,25 +128,18 @@ class PhantomKinematics:
         parallelogram's are not checked here (see :meth:`PhantomParams.clamp`).
         """
         px, py, pz = vec3(point, "point [m]")
-        bx, by, bz = self._base
-        dx, dy, dz = px - bx, py - by, pz - bz  # plain floats: an overflow is inf, no warning
-        r = math.hypot(dx, dy)
-        q1 = math.atan2(dy, dx) if r > 1e-12 else float(q1_ref)
-        dist = math.hypot(r, dz)
         near, far = self.reach
-        if not near - 1e-9 <= dist <= far + 1e-9:
-            if not clamp or not math.isfinite(dist):
-                raise ConfigError(
-                    f"point ({dx:.4g}, {dy:.4g}, {dz:.4g}) m from the shoulder is {dist:.4g} m away, out "
-                    f"of the arm's reach [{near:.4g}, {far:.4g}] m"
-                )
-            bound = near if dist < near else far
-            r, dz = (r * bound / dist, dz * bound / dist) if dist > 0 else (bound, 0.0)
-            dist = bound
-        l1, l2 = self.l1, self.l2
-        elbow = math.acos(min(1.0, max(-1.0, (dist * dist - l1 * l1 - l2 * l2) / (2 * l1 * l2))))
-        q2 = math.atan2(dz, r) + math.atan2(l2 * math.sin(elbow), l1 + l2 * math.cos(elbow))
-        return np.array((q1, q2, q2 - elbow + math.pi / 2))
+        reached, q1, q2, q3 = kernels.inverse(
+            self.l1, self.l2, self._base, near, far, px, py, pz, float(q1_ref), clamp
+        )
+        if not reached:
+            bx, by, bz = self._base.tolist()
+            dx, dy, dz = px - bx, py - by, pz - bz  # plain floats: an overflow is inf, no warning
+            raise ConfigError(
+                f"point ({dx:.4g}, {dy:.4g}, {dz:.4g}) m from the shoulder is {math.hypot(dx, dy, dz):.4g} m "
+                f"away, out of the arm's reach [{near:.4g}, {far:.4g}] m"
+            )
+        return np.array((q1, q2, q3))
 
 
 class VirtualRobot:
@@ -208,14 +190,18 @@ class VirtualRobot:
         False is returned. A wrong shape raises :class:`ConfigError`.
         """
         x, y, z = vec3(position, "position [m]")
-        try:
-            if not math.isfinite(x + y + z):
-                raise ConfigError("not finite")
-            q = self.kinematics.inverse((x, y, z), clamp=True, q1_ref=float(self.q_target[0]))
-        except ConfigError:  # NaN, infinite, or so large that the offset from the base overflows
+        if not math.isfinite(x + y + z):
             self.rejected_targets += 1
             return False
-        self.q_target = self.params.clamp(q)
+        k = self.kinematics
+        near, far = k.reach
+        reached, q1, q2, q3 = kernels.inverse(
+            k.l1, k.l2, k._base, near, far, x, y, z, float(self.q_target[0]), True
+        )
+        if not reached:  # so large that the offset from the base overflows
+            self.rejected_targets += 1
+            return False
+        self.q_target = np.array(kernels.clamp_joints(self.dynamics.limits, q1, q2, q3))
         return True
 
     def apply_contact_force(self, force: npt.ArrayLike) -> None:
@@ -230,16 +216,33 @@ class VirtualRobot:
     @property
     def contact_torques(self) -> FloatArray:
         """``Jᵀ(q) F`` (3,) [N·m] for the held contact force at the current joint angles."""
-        if not self._force.any():
-            return np.zeros(3)  # no contact (most samples): no Jacobian needed
-        tau: FloatArray = self.kinematics.jacobian(self.dynamics.q).T @ self._force
-        return tau
+        q1, q2, q3 = self.dynamics.q.tolist()
+        fx, fy, fz = self._force.tolist()
+        return np.array(kernels.joint_torques(self.kinematics.l1, self.kinematics.l2, q1, q2, q3, fx, fy, fz))
 
     def step_inplace(self, dt: float = 0.001) -> None:
-        """Advance the robot by one tick ``dt`` [s]: PID torques plus contact torques, integrated."""
-        d = self.dynamics
-        tau = self.pid.step_inplace(dt, d.q, d.qdot, self.q_target)
-        d.step_inplace(dt, tau + self.contact_torques)
+        """Advance the robot by one tick ``dt`` [s]: PID torques plus contact torques, integrated
+        (:func:`~lagless.control.phantom_kernels.robot_step`)."""
+        if not (0.0 < dt <= 0.01):
+            raise ConfigError(f"dt [s] must be in (0, 0.01] (the tick is 0.001 s), got {dt!r}")
+        d, k = self.dynamics, self.kinematics
+        try:
+            kernels.robot_step(
+                d.constants,
+                d.limits,
+                self.pid.packed,
+                k.l1,
+                k.l2,
+                d.q,
+                d.qdot,
+                self.pid.integral,
+                self.q_target,
+                self._force,
+                dt,
+                MAX_RATE,
+            )
+        except (ValueError, OverflowError):  # interpreted (LAGLESS_JIT=0): an overflowing stage
+            d.stop_inplace()
 
     @property
     def position(self) -> FloatArray:

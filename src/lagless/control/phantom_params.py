@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from lagless.config import check, param
+from lagless.control.phantom_kernels import clamp_joints
 from lagless.errors import ConfigError
 
 __all__ = ["PhantomParams"]
@@ -119,15 +120,14 @@ class PhantomParams:
         into [q23_min, q23_max] by equal and opposite moves of q2 and q3 (what a joint cannot
         take within its range, the other takes). Always feasible for the declared ranges."""
         q1, q2, q3 = vec3(q, "q [rad]")
-        low = (-self.q1_limit, self.q2_min, self.q3_min)
-        high = (self.q1_limit, self.q2_max, self.q3_max)
-        a = [min(max(v, lo), hi) for v, lo, hi in zip((q1, q2, q3), low, high, strict=True)]
-        for joint, share in ((1, -0.5), (2, 1.0), (1, -1.0)):  # q2 half, q3 the rest, q2 what is left
-            d = a[1] - a[2]
-            a[joint] += share * (d - min(max(d, self.q23_min), self.q23_max))
-            a[joint] = min(max(a[joint], low[joint]), high[joint])
-        out: FloatArray = np.array(a)
-        return out
+        return np.array(clamp_joints(self.packed_limits(), q1, q2, q3))
+
+    def packed_limits(self) -> FloatArray:
+        """The joint limits as the kernels read them (7,) [rad]: q1_limit, q2_min, q2_max,
+        q3_min, q3_max, q23_min, q23_max."""
+        return np.array(
+            (self.q1_limit, self.q2_min, self.q2_max, self.q3_min, self.q3_max, self.q23_min, self.q23_max)
+        )
 
     def joint_ranges(self) -> tuple[FloatArray, FloatArray]:
         """The lower and upper joint limits (3,) each [rad] (the parallelogram limit aside)."""

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from lagless.config import check, param
+from lagless.control.phantom_kernels import pid_torques
 from lagless.control.phantom_params import vec3
 from lagless.errors import ConfigError
 
@@ -82,19 +83,9 @@ class PhantomJointPID:
         self._limit = np.array((g.torque_limit1, g.torque_limit2, g.torque_limit3))
         self._i_max = np.where(self._ki > 0, g.integral_limit / np.where(self._ki > 0, self._ki, 1.0), 0.0)
         self.integral = np.zeros(3)
-        # the same constants as plain floats, for the per-sample step
-        self._gains = tuple(
-            zip(
-                self._kp.tolist(),
-                self._ki.tolist(),
-                self._kd.tolist(),
-                self._ref.tolist(),
-                self._offset.tolist(),
-                self._limit.tolist(),
-                self._i_max.tolist(),
-                strict=True,
-            )
-        )
+        columns = (self._kp, self._ki, self._kd, self._ref, self._offset, self._limit, self._i_max)
+        self.packed = np.column_stack(columns).ravel()
+        """The gains and limits as :func:`~lagless.control.phantom_kernels.pid_torques` reads them."""
 
     def reset(self) -> None:
         """Empty the integral."""
@@ -127,21 +118,8 @@ class PhantomJointPID:
         If any input is NaN or infinite, the integral is left as it is and only the static
         offset (clipped) is returned.
         """
-        qa, wa = vec3(q, "q [rad]"), vec3(qdot, "qdot [rad/s]")
-        qd, wd = vec3(q_des, "q_des [rad]"), vec3(qdot_des, "qdot_des [rad/s]")
         if not (math.isfinite(dt) and dt > 0):
             raise ConfigError(f"dt [s] must be a positive number, got {dt!r}")
-        out: FloatArray
-        if not math.isfinite(sum(qa) + sum(wa) + sum(qd) + sum(wd)):
-            out = np.clip(self._offset, -self._limit, self._limit)
-            return out
-        integral = self.integral.tolist()
-        tau = [0.0, 0.0, 0.0]
-        for j, (kp, ki, kd, ref, offset, limit, i_max) in enumerate(self._gains):
-            error = ref * qd[j] - qa[j]
-            integral[j] = min(max(integral[j] + error * dt, -i_max), i_max)
-            value = kp * error + ki * integral[j] + kd * (ref * wd[j] - wa[j]) + offset
-            tau[j] = min(max(value, -limit), limit)
-        self.integral = np.array(integral)
-        out = np.array(tau)
-        return out
+        qa, wa = np.array(vec3(q, "q [rad]")), np.array(vec3(qdot, "qdot [rad/s]"))
+        qd, wd = np.array(vec3(q_des, "q_des [rad]")), np.array(vec3(qdot_des, "qdot_des [rad/s]"))
+        return np.array(pid_torques(self.packed, self.integral, dt, qa, wa, qd, wd))

@@ -1,0 +1,69 @@
+"""Every compiled kernel (lagless.jit) against its interpreted self, on random inputs.
+
+The equations themselves are tested where they are used (test_phantom, test_fixtures, ...);
+here only that compiling them changed nothing beyond the last bits of libm's rounding.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from lagless import jit
+from lagless.control import phantom_kernels as pk
+from lagless.control.phantom import VirtualRobot
+
+pytestmark = pytest.mark.skipif(not jit.ENABLED, reason="kernels run interpreted (LAGLESS_JIT=0)")
+
+ROBOT = VirtualRobot()
+C, LIM, G = ROBOT.dynamics.constants, ROBOT.dynamics.limits, ROBOT.pid.packed
+L1, L2 = ROBOT.kinematics.l1, ROBOT.kinematics.l2
+BASE = np.array((0.1, -0.2, 0.05))
+
+angle = st.floats(-4.0, 4.0)
+rate = st.floats(-40.0, 40.0)
+torque = st.floats(-2.0, 2.0)
+coordinate = st.floats(-0.6, 0.6)
+three = st.tuples
+
+
+def same(compiled, plain):
+    np.testing.assert_allclose(
+        np.asarray(compiled, dtype=float), np.asarray(plain, dtype=float), rtol=1e-12, atol=1e-13
+    )
+
+
+@given(three(angle, angle, angle), three(rate, rate, rate), three(torque, torque, torque))
+def test_dynamics_kernels(q, w, t):
+    same(pk.acceleration(C, q[1], q[2], *w, *t), pk.acceleration.py_func(C, q[1], q[2], *w, *t))
+    same(pk.bias(C, q[1], q[2], *w), pk.bias.py_func(C, q[1], q[2], *w))
+    same(pk.clamp_joints(LIM, *q), pk.clamp_joints.py_func(LIM, *q))
+    same(pk.tip_position(L1, L2, BASE, *q), pk.tip_position.py_func(L1, L2, BASE, *q))
+    same(pk.tip_velocity(L1, L2, *q, *w), pk.tip_velocity.py_func(L1, L2, *q, *w))
+    same(pk.joint_torques(L1, L2, *q, *t), pk.joint_torques.py_func(L1, L2, *q, *t))
+
+
+@given(three(coordinate, coordinate, coordinate), st.floats(-3.0, 3.0), st.booleans())
+def test_inverse_kinematics_kernel(p, q1_ref, clamp):
+    near, far = ROBOT.kinematics.reach
+    args = (L1, L2, BASE, near, far, *p, q1_ref, clamp)
+    same(pk.inverse(*args), pk.inverse.py_func(*args))
+
+
+@given(
+    three(angle, angle, angle),
+    three(rate, rate, rate),
+    three(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-3.0, 3.0)),
+    three(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0)),
+    st.sampled_from([0.001, 0.002]),
+)
+def test_robot_step_kernel(q, w, target, force, dt):
+    states = []
+    for fn in (pk.robot_step, pk.robot_step.py_func):
+        qa, wa, integral = np.array(q), np.array(w), np.array((0.01, -0.2, 0.3))
+        fn(C, LIM, G, L1, L2, qa, wa, integral, np.array(target), np.array(force), dt, 1000.0)
+        states.append(np.concatenate((qa, wa, integral)))
+    same(*states)
+    assert math.isfinite(states[0].sum())
