@@ -94,6 +94,24 @@ class Channel:
         """The arrival time of the next packet in flight [s], or None."""
         return self._heap[0][0] if self._heap else None
 
+    def least_delay(self) -> float:
+        """The shortest one-way delay any packet can have [s]: the base delay, or 0 where
+        jitter or a delay profile can shorten it."""
+        c = self.config
+        return 0.0 if (c.jitter > 0 or c.delay_profile) else float(c.delay)
+
+    def in_flight(self) -> list[_Entry]:
+        """The packets in flight, as (arrival, order, data, send time, is copy), in no order."""
+        return list(self._heap)
+
+    def clear_in_flight(self) -> None:
+        """Forget the packets in flight (they were handed to another copy of this channel)."""
+        self._heap.clear()
+
+    def put_in_flight(self, entry: _Entry) -> None:
+        """Take over one packet in flight from another copy of this channel (:meth:`in_flight`)."""
+        heappush(self._heap, entry)
+
     def send(self, data: bytes, t: float) -> None:
         """Hand ``data`` to the channel at send time ``t`` [s]."""
         if t < self._last_send:

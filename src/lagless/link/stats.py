@@ -7,8 +7,10 @@ arrays and summaries are computed only when asked for.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -59,6 +61,24 @@ class ChannelStats:
     sent_packets_by_second: list[int] = field(default_factory=list)
     sent_bytes_by_second: list[int] = field(default_factory=list)
     delivered_bytes_by_second: list[int] = field(default_factory=list)
+
+    RECEIVER_FIELDS: ClassVar[tuple[str, ...]] = (
+        "delivered_packets",
+        "delivered_bytes",
+        "delivered_duplicates",
+        "decode_errors",
+        "latencies",
+        "delivered_bytes_by_second",
+    )
+    """The counters kept where packets come out (the others are kept where they go in)."""
+
+    @classmethod
+    def combined(cls, sender: ChannelStats, receiver: ChannelStats) -> ChannelStats:
+        """One direction's counters from its sender's copy and its receiver's copy (a split run)."""
+        out = dataclasses.replace(sender)
+        for name in cls.RECEIVER_FIELDS:
+            setattr(out, name, getattr(receiver, name))
+        return out
 
     def count_sent(self, size: int, t: float) -> None:
         """Count one packet of ``size`` bytes sent at ``t`` [s] (in its 1 s bin; before 0 s: bin 0)."""

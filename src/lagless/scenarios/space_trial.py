@@ -60,6 +60,7 @@ from lagless.remote_pod import PodRemoteSide
 from lagless.rendering.fixtures import FixtureParams, catching_fixtures
 from lagless.scenarios.loop import Hand, OperatorLoop
 from lagless.sensors.fiducial import FiducialParams, FiducialReading, FiducialTracker
+from lagless.split_run import run_split, split_window
 from lagless.world.pod_world import Impact, PodWorld, PodWorldParams, build_pod_world
 
 __all__ = [
@@ -114,6 +115,9 @@ class SpaceLinkParams:
     )
     energy_tolerance: float = param(
         0.05, "J", "energy the operator's port may generate and still count as stable", low=0.0, high=100.0
+    )
+    split_sites: bool = param(
+        True, "-", "robot site in a process of its own where the delay allows (same results)"
     )
 
     def __post_init__(self) -> None:
@@ -297,6 +301,9 @@ UNITS = {
 }
 """The unit of each series of a trial."""
 
+_REMOTE_LAYOUT = {name: _LAYOUT[name] for name in ("pod_true", "robot_position", "robot_force")}
+_LOCAL_LAYOUT = {name: width for name, width in _LAYOUT.items() if name not in _REMOTE_LAYOUT}
+
 _NAN2 = [math.nan, math.nan]
 
 
@@ -350,57 +357,71 @@ def run_trial(
     hand = make_hand(display, mapping, operator_rng)
     hands = OperatorLoop(hand, local, setup.arm.hand_mass)
 
-    def row() -> list[float]:
-        true = world.pod_pose()
+    def local_row() -> list[float]:
         prediction = feedback.prediction
         shown = feedback.pod_shown
         delayed = feedback.pod_delayed
         return [
-            *true,
             *(delayed.position.tolist() if delayed is not None else _NAN2),
             *(prediction.state[:2].tolist() if prediction is not None else _NAN2),
             prediction.time if prediction is not None else math.nan,
             *(shown[:2].tolist() if shown is not None else _NAN2),
             float(feedback.model is ActiveModel.LOCAL),
-            *world.tool_position().tolist(),
             *robot.position.tolist(),
             *device.position.tolist(),
             *device.velocity.tolist(),
             *hands.hand_force.tolist(),
             *feedback.force_out.tolist(),
             *feedback.contact_force.tolist(),
-            *world.tool_force_raw().tolist(),
         ]
 
+    def remote_row() -> list[float]:
+        return [*world.pod_pose(), *world.tool_position().tolist(), *world.tool_force_raw().tolist()]
+
     n = ticks_for(duration)
-    recorder = Recorder(n, _LAYOUT, row)
+    local_recorder = Recorder(n, _LOCAL_LAYOUT, local_row)
+    remote_recorder = Recorder(n, _REMOTE_LAYOUT, remote_row)
     launch_tick = round(launch.time / TICK)
-    scheduler = Scheduler()
-    hands.add_to(scheduler)
-    scheduler.add("remote_control", "robot_control", remote.control)
-    scheduler.add(
+    window = split_window(link) if lp.split_sites else 0
+    operator_site = Scheduler()
+    robot_site = Scheduler() if window > 0 else operator_site  # unsplit: one scheduler, both sites
+    hands.add_to(operator_site)
+    operator_site.add("local_recorder", Rate(2), lambda tick, t: local_recorder.sample(t))
+    robot_site.add("remote_control", "robot_control", remote.control)
+    robot_site.add(
         "launch",
         "robot_control",
         lambda tick, t: world.push(launch.velocity) if tick == launch_tick else None,
     )
-    scheduler.add("world", "robot_control", lambda tick, t: world.step())
-    scheduler.add("remote_sense", "robot_control", remote.sense)
-    scheduler.add("recorder", Rate(2), lambda tick, t: recorder.sample(t))
-    stop = None if should_stop is None else (lambda: should_stop(world, scheduler.time))
+    robot_site.add("world", "robot_control", lambda tick, t: world.step())
+    robot_site.add("remote_sense", "robot_control", remote.sense)
+    robot_site.add("remote_recorder", Rate(2), lambda tick, t: remote_recorder.sample(t))
+    stop = None if should_stop is None else (lambda: should_stop(world, robot_site.time))
     report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))
-    timing = scheduler.run(n, on_progress=report, should_stop=stop, profile=profile)
-    t, series = recorder.result()
-    return TrialRecord(
-        t,
-        series,
-        world.impacts,
-        world.caught,
-        launch,
-        feedback.arrivals,
-        link,
-        timing,
-        feedback.switch.switches,
-    )
+
+    def robot_site_result() -> tuple[dict[str, FloatArray], list[Impact], bool]:
+        return remote_recorder.result()[1], world.impacts, world.caught
+
+    if window > 0:
+        timing, (remote_series, impacts, caught) = run_split(
+            operator_site,
+            robot_site,
+            link,
+            n,
+            window,
+            remote_result=robot_site_result,
+            remote_stop=stop,
+            on_progress=report,
+            profile=profile,
+        )
+    else:
+        timing = operator_site.run(n, on_progress=report, should_stop=stop, profile=profile)
+        remote_series, impacts, caught = robot_site_result()
+    t, local_series = local_recorder.result()
+    both = {**local_series, **remote_series}
+    series = {name: both[name] for name in _LAYOUT}
+    switches = feedback.switch.switches
+    return TrialRecord(t, series, impacts, caught, launch, feedback.arrivals, link, timing, switches)
 
 
 class PredictionTrace(NamedTuple):
