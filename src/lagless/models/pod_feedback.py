@@ -144,7 +144,7 @@ class PodFeedback:
         force = self.contact_force  # the operator feels what the virtual robot feels
         if self.fixtures is not None:
             force = force + self.fixtures.force(position, velocity)
-        norm = float(np.linalg.norm(force))
+        norm = math.hypot(*force.tolist())
         if norm > self.max_force:  # the device's peak: the direction kept
             force = force * (self.max_force / norm)
         self.force_out = force

@@ -22,10 +22,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from lagless.errors import ConfigError
+from lagless.jit import kernel
 
-__all__ = ["DEVICE_PRESETS", "DeviceParams", "HapticDevice", "device_preset"]
+__all__ = ["DEVICE_PRESETS", "DeviceParams", "HapticDevice", "device_preset", "device_step"]
+
+FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -87,6 +91,7 @@ class HapticDevice:
         self.position = np.zeros(3)
         self.velocity = np.zeros(3)
         self.force = np.zeros(3)
+        self._workspace = np.array(params.workspace, dtype=float)
 
     def saturate(self, force: np.ndarray) -> np.ndarray:
         """``force`` scaled down to the device's peak force; a non-finite force gives zero."""
@@ -106,21 +111,67 @@ class HapticDevice:
         motor_force: the force the device is asked to display [N]; it is saturated
         hand_mass: mass of the hand moving rigidly with the handle [kg]
         """
-        self.force = self.saturate(motor_force)
         p = self.params
-        gain = dt / (p.mass + hand_mass)
-        keep = 1.0 - gain * p.damping
-        # Per axis in plain floats (this runs every haptic tick): semi-implicit Euler,
-        # v' = v (1 - dt b / m) + dt (F_hand + F_motor) / m, then x' = x + dt v'.
-        velocity = [
-            keep * v + gain * (h + f)
-            for v, h, f in zip(self.velocity.tolist(), hand_force.tolist(), self.force.tolist(), strict=True)
-        ]
-        position = [x + dt * v for x, v in zip(self.position.tolist(), velocity, strict=True)]
-        # The workspace walls are hard stops: clamp and kill the outward velocity.
-        for axis, limit in enumerate(p.workspace):
-            if abs(position[axis]) > limit:
-                position[axis] = math.copysign(limit, position[axis])
-                velocity[axis] = 0.0
-        self.velocity = np.array(velocity)
-        self.position = np.array(position)
+        h0, h1, h2 = hand_force.tolist()
+        m0, m1, m2 = motor_force.tolist()
+        state = device_step(
+            self._workspace,
+            self.position,
+            self.velocity,
+            p.mass + hand_mass,
+            p.damping,
+            p.max_force,
+            dt,
+            h0,
+            h1,
+            h2,
+            m0,
+            m1,
+            m2,
+        )
+        self.position = np.array(state[0:3])
+        self.velocity = np.array(state[3:6])
+        self.force = np.array(state[6:9])
+
+
+@kernel
+def device_step(
+    workspace: FloatArray,
+    position: FloatArray,
+    velocity: FloatArray,
+    mass: float,
+    damping: float,
+    max_force: float,
+    dt: float,
+    h0: float,
+    h1: float,
+    h2: float,
+    m0: float,
+    m1: float,
+    m2: float,
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """One step of the handle [m, m/s] of ``mass`` [kg] (hand included) and ``damping``
+    [N·s/m] under the hand force (h) and the motor force (m) [N], the latter saturated to
+    ``max_force`` (zero if not finite): semi-implicit Euler, v' = v (1 - dt b / m) + dt (F_hand
+    + F_motor) / m, x' = x + dt v', then the workspace walls as hard stops (clamp, and the
+    velocity into the wall killed). Returns (x', v', the motor force applied)."""
+    norm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+    if not math.isfinite(norm):
+        m0 = m1 = m2 = 0.0
+    elif norm > max_force:
+        scale = max_force / norm
+        m0, m1, m2 = m0 * scale, m1 * scale, m2 * scale
+    gain = dt / mass
+    keep = 1.0 - gain * damping
+    v = [
+        keep * velocity[0] + gain * (h0 + m0),
+        keep * velocity[1] + gain * (h1 + m1),
+        keep * velocity[2] + gain * (h2 + m2),
+    ]
+    x = [position[0] + dt * v[0], position[1] + dt * v[1], position[2] + dt * v[2]]
+    for axis in range(3):
+        limit = workspace[axis]
+        if abs(x[axis]) > limit:
+            x[axis] = math.copysign(limit, x[axis])
+            v[axis] = 0.0
+    return x[0], x[1], x[2], v[0], v[1], v[2], m0, m1, m2

@@ -34,8 +34,9 @@ import numpy.typing as npt
 
 from lagless.config import check, param
 from lagless.errors import ConfigError
+from lagless.jit import kernel
 
-__all__ = ["FixtureParams", "FixturePlane", "VirtualFixtures", "catching_fixtures"]
+__all__ = ["FixtureParams", "FixturePlane", "VirtualFixtures", "catching_fixtures", "fixture_force"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -99,6 +100,9 @@ class VirtualFixtures:
             raise ConfigError(f"max_force must be in (0, 1000] N, got {max_force!r}")
         self.planes = tuple(_plane(p, i) for i, p in enumerate(planes))
         self.max_force = float(max_force)
+        self._packed = np.array([(*f.normal, *f.point, f.stiffness, f.damping) for f in self.planes]).reshape(
+            len(self.planes), 8
+        )
 
     def penetration(self, position: npt.ArrayLike) -> FloatArray:
         """How far ``position`` [m] lies past each fixture's plane [m] (0 on the allowed side)."""
@@ -119,29 +123,37 @@ class VirtualFixtures:
         """The fixtures' force on the handle [N] at ``position`` [m] moving at ``velocity``
         [m/s]; zero inside the allowed region and for a non-finite input, bounded by
         ``max_force``."""
-        x = np.asarray(position, dtype=float).reshape(3).tolist()
-        v = np.asarray(velocity, dtype=float).reshape(3).tolist()
-        if not all(math.isfinite(c) for c in (*x, *v)):
-            return np.zeros(3)
-        fx = fy = fz = 0.0
-        limit = self.max_force
-        for f in self.planes:
-            (nx, ny, nz), (px, py, pz) = f.normal, f.point
-            depth = nx * (px - x[0]) + ny * (py - x[1]) + nz * (pz - x[2])
-            if depth <= 0.0:
-                continue
-            rate = nx * v[0] + ny * v[1] + nz * v[2]  # > 0: leaving the wall
-            depth = min(depth, _MAX_DEPTH)
-            rate = min(max(rate, -_MAX_SPEED), _MAX_SPEED)
-            magnitude = min(max(f.stiffness * depth - f.damping * rate, 0.0), limit)
-            fx += magnitude * nx
-            fy += magnitude * ny
-            fz += magnitude * nz
-        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-        if norm > limit:
-            scale = limit / norm
-            fx, fy, fz = fx * scale, fy * scale, fz * scale
-        return np.array((fx, fy, fz))
+        x0, x1, x2 = np.asarray(position, dtype=float).reshape(3).tolist()
+        v0, v1, v2 = np.asarray(velocity, dtype=float).reshape(3).tolist()
+        return np.array(fixture_force(self._packed, self.max_force, x0, x1, x2, v0, v1, v2))
+
+
+@kernel
+def fixture_force(
+    planes: FloatArray, limit: float, x0: float, x1: float, x2: float, v0: float, v1: float, v2: float
+) -> tuple[float, float, float]:
+    """The module docstring's force law summed over ``planes`` (N, 8) = (normal, point,
+    stiffness, damping) per row, bounded by ``limit`` [N]; zero for a non-finite input."""
+    if not math.isfinite(x0 + x1 + x2 + v0 + v1 + v2):
+        return 0.0, 0.0, 0.0
+    fx = fy = fz = 0.0
+    for i in range(planes.shape[0]):
+        nx, ny, nz, px, py, pz, stiffness, damping = planes[i]
+        depth = nx * (px - x0) + ny * (py - x1) + nz * (pz - x2)
+        if depth <= 0.0:
+            continue
+        rate = nx * v0 + ny * v1 + nz * v2  # > 0: leaving the wall
+        depth = min(depth, _MAX_DEPTH)
+        rate = min(max(rate, -_MAX_SPEED), _MAX_SPEED)
+        magnitude = min(max(stiffness * depth - damping * rate, 0.0), limit)
+        fx += magnitude * nx
+        fy += magnitude * ny
+        fz += magnitude * nz
+    norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if norm > limit:
+        scale = limit / norm
+        fx, fy, fz = fx * scale, fy * scale, fz * scale
+    return fx, fy, fz
 
 
 @dataclass(frozen=True)
