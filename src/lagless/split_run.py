@@ -2,9 +2,9 @@
 
 The operator's site and the robot site share nothing but the link's packets, and a packet
 sent at tick k arrives no earlier than k + D, D the link's least one-way delay in ticks. So
-the sites need not run in lock step: with windows of L <= D / 2 ticks, the robot site runs
-window j + 1 while the operator's site runs window j, and they swap the packets in flight
-between windows (conservative parallel discrete-event simulation, with the delay as the
+the sites need not run in lock step: with windows j of L_j ticks, L_j + L_(j+1) <= D, the
+robot site runs window j + 1 while the operator's site runs window j, and they swap the
+packets in flight between windows (conservative parallel discrete-event simulation, with the delay as the
 lookahead). Every packet still reaches its receiver before the tick it arrives at, in the
 same order, so a split run gives exactly the sequential run's results (a test checks it)
 while each site has a core of its own.
@@ -13,7 +13,8 @@ The robot site runs in a child process forked from the caller (POSIX ``fork``: i
 inherits the built sites, nothing is pickled but the packets in flight and the results);
 the operator's site runs in the caller. The child evaluates the run's stop rule (on the
 robot site's state, every ``stop_every`` ticks as :meth:`Scheduler.run` does), so both
-sites end on the same tick. :func:`split_window` says whether a run can be split: not
+sites end on the same tick. The first window is one stop period (the operator's site
+waits for it), the others L = :func:`split_window`. :func:`split_window` says whether a run can be split: not
 without ``fork``, nor where the delay is shorter than two stop periods or not bounded
 below (jitter, a delay profile).
 """
@@ -127,6 +128,7 @@ def _operator_site(
     remote_over = False
     costs: dict[str, list[np.ndarray]] = {}
     while done < limit:
+        size = stop_every if done == 0 else window  # the robot site's windows, one behind
         if not remote_over:  # the robot site's window j (it runs one ahead of this side)
             report = _receive(conn)
             _put_in_flight(link.backward, report.entries)
@@ -138,7 +140,7 @@ def _operator_site(
                 conn.send(_take_in_flight(link.forward))
         progress = None if on_progress is None else (lambda k, start=done: on_progress(start + k))
         timing = local.run(
-            min(window, limit - done), on_progress=progress, progress_every=stop_every, profile=profile
+            min(size, limit - done), on_progress=progress, progress_every=stop_every, profile=profile
         )
         done += timing.ticks
         for name, cost in timing.component_cost_s.items():
@@ -178,8 +180,9 @@ def _robot_site(
         done = 0
         costs: dict[str, list[np.ndarray]] = {}
         while True:
+            size = stop_every if done == 0 else window
             timing = remote.run(
-                min(window, n_ticks - done), should_stop=stop, progress_every=stop_every, profile=profile
+                min(size, n_ticks - done), should_stop=stop, progress_every=stop_every, profile=profile
             )
             done += timing.ticks
             for name, cost in timing.component_cost_s.items():

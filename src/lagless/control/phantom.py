@@ -210,8 +210,8 @@ class VirtualRobot:
         It enters the dynamics as the joint torques ``Jᵀ(q) F``, outside the motors' torque
         limits. A NaN or infinite force is taken as zero.
         """
-        f = np.array(vec3(force, "force [N]"))
-        self._force = f if np.isfinite(f).all() else np.zeros(3)
+        fx, fy, fz = vec3(force, "force [N]")
+        self._force = np.array((fx, fy, fz)) if math.isfinite(fx + fy + fz) else np.zeros(3)
 
     @property
     def contact_torques(self) -> FloatArray:
@@ -243,6 +243,43 @@ class VirtualRobot:
             )
         except (ValueError, OverflowError):  # interpreted (LAGLESS_JIT=0): an overflowing stage
             d.stop_inplace()
+
+    def track(self, position: npt.ArrayLike, dt: float = 0.001) -> tuple[FloatArray, FloatArray]:
+        """:meth:`set_target` then :meth:`step_inplace` in one compiled call
+        (:func:`~lagless.control.phantom_kernels.robot_track`): the controller's sample. Returns
+        the end effector's new position (3,) world [m] and velocity (3,) [m/s]."""
+        x, y, z = vec3(position, "position [m]")
+        if not (0.0 < dt <= 0.01):
+            raise ConfigError(f"dt [s] must be in (0, 0.01] (the tick is 0.001 s), got {dt!r}")
+        d, k = self.dynamics, self.kinematics
+        near, far = k.reach
+        try:
+            out = kernels.robot_track(
+                d.constants,
+                d.limits,
+                self.pid.packed,
+                k.l1,
+                k.l2,
+                k._base,
+                near,
+                far,
+                d.q,
+                d.qdot,
+                self.pid.integral,
+                self.q_target,
+                self._force,
+                x,
+                y,
+                z,
+                dt,
+                MAX_RATE,
+            )
+        except (ValueError, OverflowError):  # interpreted (LAGLESS_JIT=0): an overflowing stage
+            d.stop_inplace()
+            return self.position, self.velocity
+        if not out[0]:
+            self.rejected_targets += 1
+        return np.array(out[1:4]), np.array(out[4:7])
 
     @property
     def position(self) -> FloatArray:

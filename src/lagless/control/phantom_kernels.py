@@ -278,3 +278,39 @@ def robot_step(
         t1, t2, t3 = t1 + j1, t2 + j2, t3 + j3
     rk4_step(c, q, qdot, dt, t1, t2, t3, max_rate)
     hard_stops(lim, q, qdot)
+
+
+@kernel
+def robot_track(
+    c: FloatArray,
+    lim: FloatArray,
+    g: FloatArray,
+    l1: float,
+    l2: float,
+    base: FloatArray,
+    near: float,
+    far: float,
+    q: FloatArray,
+    qdot: FloatArray,
+    integral: FloatArray,
+    q_target: FloatArray,
+    force: FloatArray,
+    px: float,
+    py: float,
+    pz: float,
+    dt: float,
+    max_rate: float,
+) -> tuple[bool, float, float, float, float, float, float]:
+    """One controller sample in place: aim at (px, py, pz) world [m] (the inverse kinematics,
+    clamped into the reach and the joint limits, into ``q_target``; a non-finite point keeps
+    the last target), :func:`robot_step`, and the end effector's new position [m] and
+    velocity [m/s]. Returns (target taken, position, velocity)."""
+    taken = False
+    if math.isfinite(px + py + pz):
+        taken, q1, q2, q3 = inverse(l1, l2, base, near, far, px, py, pz, q_target[0], True)
+        if taken:
+            q_target[0], q_target[1], q_target[2] = clamp_joints(lim, q1, q2, q3)
+    robot_step(c, lim, g, l1, l2, q, qdot, integral, q_target, force, dt, max_rate)
+    x0, x1, x2 = tip_position(l1, l2, base, q[0], q[1], q[2])
+    v0, v1, v2 = tip_velocity(l1, l2, q[0], q[1], q[2], qdot[0], qdot[1], qdot[2])
+    return taken, x0, x1, x2, v0, v1, v2

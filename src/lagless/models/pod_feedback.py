@@ -153,9 +153,7 @@ class PodFeedback:
     def _sample(self, t: float, position: np.ndarray) -> None:
         """One sample of the local controller (the module docstring's steps 1-4)."""
         robot = self.robot
-        robot.set_target(self.origin + self.scale * np.asarray(position, dtype=float))
-        robot.step_inplace(self._dt)
-        effector, effector_velocity = robot.position, robot.velocity
+        effector, effector_velocity = robot.track(self.origin + self.scale * position, self._dt)
         box = effector + self._box_offset
         prediction = self.propagator.update(t, self._measurement)
         self._measurement = None

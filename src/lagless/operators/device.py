@@ -91,7 +91,7 @@ class HapticDevice:
         self.position = np.zeros(3)
         self.velocity = np.zeros(3)
         self.force = np.zeros(3)
-        self._workspace = np.array(params.workspace, dtype=float)
+        self._constants = np.array((*params.workspace, params.damping, params.max_force), dtype=float)
 
     def saturate(self, force: np.ndarray) -> np.ndarray:
         """``force`` scaled down to the device's peak force; a non-finite force gives zero."""
@@ -111,67 +111,60 @@ class HapticDevice:
         motor_force: the force the device is asked to display [N]; it is saturated
         hand_mass: mass of the hand moving rigidly with the handle [kg]
         """
-        p = self.params
-        h0, h1, h2 = hand_force.tolist()
-        m0, m1, m2 = motor_force.tolist()
         state = device_step(
-            self._workspace,
-            self.position,
-            self.velocity,
-            p.mass + hand_mass,
-            p.damping,
-            p.max_force,
+            self._constants,
+            _f3(self.position),
+            _f3(self.velocity),
+            _f3(hand_force),
+            _f3(motor_force),
+            self.params.mass + hand_mass,
             dt,
-            h0,
-            h1,
-            h2,
-            m0,
-            m1,
-            m2,
         )
-        self.position = np.array(state[0:3])
-        self.velocity = np.array(state[3:6])
-        self.force = np.array(state[6:9])
+        self.position, self.velocity, self.force = state[0:3], state[3:6], state[6:9]
+
+
+def _f3(v: npt.ArrayLike) -> FloatArray:
+    """``v`` as a float array (3,): itself in the common case (fast)."""
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (3,):
+        return v
+    out: FloatArray = np.array(v, dtype=float).reshape(3)
+    return out
 
 
 @kernel
 def device_step(
-    workspace: FloatArray,
+    constants: FloatArray,
     position: FloatArray,
     velocity: FloatArray,
+    hand: FloatArray,
+    motor: FloatArray,
     mass: float,
-    damping: float,
-    max_force: float,
     dt: float,
-    h0: float,
-    h1: float,
-    h2: float,
-    m0: float,
-    m1: float,
-    m2: float,
-) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """One step of the handle [m, m/s] of ``mass`` [kg] (hand included) and ``damping``
-    [N·s/m] under the hand force (h) and the motor force (m) [N], the latter saturated to
-    ``max_force`` (zero if not finite): semi-implicit Euler, v' = v (1 - dt b / m) + dt (F_hand
-    + F_motor) / m, x' = x + dt v', then the workspace walls as hard stops (clamp, and the
-    velocity into the wall killed). Returns (x', v', the motor force applied)."""
+) -> FloatArray:
+    """One step of the handle [m, m/s] of ``mass`` [kg] (hand included) under the hand force
+    and the motor force (3,) each [N], the latter saturated to the peak force (zero if not
+    finite): semi-implicit Euler, v' = v (1 - dt b / m) + dt (F_hand + F_motor) / m,
+    x' = x + dt v', then the workspace walls as hard stops (clamp, and the velocity into the
+    wall killed). ``constants``: the workspace's half-extents (3) [m], the damping b [N·s/m]
+    and the peak force [N]. Returns (x', v', the motor force applied) as one array (9,)."""
+    out = np.empty(9)
+    m0, m1, m2 = motor[0], motor[1], motor[2]
     norm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+    peak = constants[4]
     if not math.isfinite(norm):
         m0 = m1 = m2 = 0.0
-    elif norm > max_force:
-        scale = max_force / norm
+    elif norm > peak:
+        scale = peak / norm
         m0, m1, m2 = m0 * scale, m1 * scale, m2 * scale
+    out[6], out[7], out[8] = m0, m1, m2
     gain = dt / mass
-    keep = 1.0 - gain * damping
-    v = [
-        keep * velocity[0] + gain * (h0 + m0),
-        keep * velocity[1] + gain * (h1 + m1),
-        keep * velocity[2] + gain * (h2 + m2),
-    ]
-    x = [position[0] + dt * v[0], position[1] + dt * v[1], position[2] + dt * v[2]]
+    keep = 1.0 - gain * constants[3]
     for axis in range(3):
-        limit = workspace[axis]
-        if abs(x[axis]) > limit:
-            x[axis] = math.copysign(limit, x[axis])
-            v[axis] = 0.0
-    return x[0], x[1], x[2], v[0], v[1], v[2], m0, m1, m2
+        v = keep * velocity[axis] + gain * (hand[axis] + out[6 + axis])
+        x = position[axis] + dt * v
+        limit = constants[axis]
+        if abs(x) > limit:
+            x = math.copysign(limit, x)
+            v = 0.0
+        out[axis], out[3 + axis] = x, v
+    return out

@@ -479,12 +479,12 @@ class InterceptingOperator:
             self._perceive(scene)
         self._evaluate(t)
         p = self.params
-        x, v = position.tolist(), velocity.tolist()
-        if not all(math.isfinite(c) for c in (*x, *v)):
+        x0, x1, x2 = position.tolist()
+        v0, v1, v2 = velocity.tolist()
+        if not math.isfinite(x0 + x1 + x2 + v0 + v1 + v2):
             return np.zeros(3)  # a bad handle reading: let go rather than push a NaN
+        (g0, g1, g2), (u0, u1, u2) = self._target, self._target_velocity
+        k, b = p.stiffness, p.damping
         return np.array(
-            [
-                p.stiffness * (g - xi) + p.damping * (u - vi)
-                for g, xi, u, vi in zip(self._target, x, self._target_velocity, v, strict=True)
-            ]
+            (k * (g0 - x0) + b * (u0 - v0), k * (g1 - x1) + b * (u1 - v1), k * (g2 - x2) + b * (u2 - v2))
         )

@@ -123,9 +123,17 @@ class VirtualFixtures:
         """The fixtures' force on the handle [N] at ``position`` [m] moving at ``velocity``
         [m/s]; zero inside the allowed region and for a non-finite input, bounded by
         ``max_force``."""
-        x0, x1, x2 = np.asarray(position, dtype=float).reshape(3).tolist()
-        v0, v1, v2 = np.asarray(velocity, dtype=float).reshape(3).tolist()
+        x0, x1, x2 = _three(position)
+        v0, v1, v2 = _three(velocity)
         return np.array(fixture_force(self._packed, self.max_force, x0, x1, x2, v0, v1, v2))
+
+
+def _three(v: npt.ArrayLike) -> list[float]:
+    """Three plain floats (the common case, a float array (3,), fast)."""
+    if type(v) is np.ndarray and v.shape == (3,) and v.dtype == np.float64:
+        out: list[float] = v.tolist()
+        return out
+    return list(np.asarray(v, dtype=float).reshape(3).tolist())
 
 
 @kernel

@@ -50,6 +50,7 @@ import numpy.typing as npt
 from lagless.clock import TICK
 from lagless.config import check, param
 from lagless.errors import ConfigError
+from lagless.jit import kernel
 from lagless.world.wall import CONTACT_IMPEDANCE, contact_solref
 from lagless.world.world import World
 
@@ -312,8 +313,7 @@ class PodWorld(World):
         self._tool_rot = self.data.xmat[tool].reshape(3, 3).copy()
         self._pod_z = float(m.body_pos[pod, 2])
         self._kp, self._ki, self._kd = params.gains
-        self._kp_f, self._ki_f, self._kd_f = (g.tolist() for g in params.gains)
-        self._gear_f = self._gear.tolist()
+        self._servo_gains = np.array([*self._kp, *self._ki, *self._kd, *self._gear], dtype=float)
         self._limit = params.force_limit
         self._period = params.control_period
         self._dt_servo = params.control_period * self.timestep
@@ -379,8 +379,11 @@ class PodWorld(World):
         """
         p = _three(position, "target position [m]")
         v = _three(velocity, "target velocity [m/s]")
-        np.copyto(self._target, p, where=np.isfinite(p))
-        np.copyto(self._target_vel, v, where=np.isfinite(v))
+        for held, new in ((self._target, p), (self._target_vel, v)):
+            if math.isfinite(sum(new.tolist())):  # the common case: take it whole
+                held[:] = new
+            else:
+                np.copyto(held, new, where=np.isfinite(new))
 
     def push(self, velocity: Sequence[float]) -> None:
         """Launch the pod: set its velocity (vx, vy, wz) [m/s, m/s, rad/s], world frame, at once.
@@ -493,34 +496,23 @@ class PodWorld(World):
 
     # --- internals ------------------------------------------------------------------------
     def _servo(self) -> None:
-        """The Cartesian PID, per axis: kp e + ki ∫e dt + kd (v_target - v), clipped."""
+        """The Cartesian PID, per axis: kp e + ki ∫e dt + kd (v_target - v), clipped
+        (:func:`cartesian_servo`)."""
         d = self.data
-        q = d.qpos[self._q].tolist()
-        v = d.qvel[self._v].tolist()
-        integral = self._integral.tolist()
-        u = [0.0, 0.0, 0.0]
-        dt, limit = self._dt_servo, self._limit
-        for k, (home, target, target_v, kp, ki, kd, gear) in enumerate(self._servo_axes()):
-            e = target - (home + q[k])
-            # anti-windup: the integral term alone never exceeds the force limit
-            bound = limit / ki if ki > 0.0 else 0.0
-            integral[k] = min(max(integral[k] + e * dt, -bound), bound)
-            force = kp * e + ki * integral[k] + kd * (target_v - v[k])
-            u[k] = min(max(force, -limit), limit) / gear
-        self._integral = np.array(integral)
-        d.ctrl[self._u] = u
-
-    def _servo_axes(self) -> zip[tuple[float, float, float, float, float, float, float]]:
-        """Per axis: home, target, target velocity, kp, ki, kd and the actuator's gear."""
-        return zip(
-            self.home.tolist(),
-            self._target.tolist(),
-            self._target_vel.tolist(),
-            self._kp_f,
-            self._ki_f,
-            self._kd_f,
-            self._gear_f,
-            strict=True,
+        cartesian_servo(
+            self._servo_gains,
+            self.home,
+            self._target,
+            self._target_vel,
+            d.qpos,
+            d.qvel,
+            d.ctrl,
+            self._q.start,
+            self._v.start,
+            self._u.start,
+            self._integral,
+            self._dt_servo,
+            self._limit,
         )
 
     def _apply_pod_forces(self) -> None:
@@ -722,3 +714,33 @@ def _check_stable(name: str, stiffness: float, damping: float, effective_mass: f
             f"{name}_stiffness / {name}_damping too high for a {effective_mass:g} kg contact at a "
             f"{TICK:g} s step (at most {scale / TICK**2:.4g} N/m and {scale / TICK:.4g} N·s/m)"
         )
+
+
+@kernel
+def cartesian_servo(
+    gains: FloatArray,
+    home: FloatArray,
+    target: FloatArray,
+    target_velocity: FloatArray,
+    qpos: FloatArray,
+    qvel: FloatArray,
+    ctrl: FloatArray,
+    q0: int,
+    v0: int,
+    u0: int,
+    integral: FloatArray,
+    dt: float,
+    limit: float,
+) -> None:
+    """The remote robot's Cartesian PID on its three slide joints (qpos[q0:q0+3] from
+    ``home`` [m], qvel[v0:v0+3] [m/s]), per axis ``kp e + ki ∫e dt + kd (v_target - v)``
+    clipped to ``limit`` [N], written to ctrl[u0:u0+3] as motor commands (over each
+    actuator's gear); ``gains`` (12,) = kp (3), ki (3), kd (3), gear (3); ``integral`` (3,)
+    updated in place, with anti-windup: the integral term alone never exceeds the limit."""
+    for k in range(3):
+        kp, ki, kd, gear = gains[k], gains[3 + k], gains[6 + k], gains[9 + k]
+        e = target[k] - (home[k] + qpos[q0 + k])
+        bound = limit / ki if ki > 0.0 else 0.0
+        integral[k] = min(max(integral[k] + e * dt, -bound), bound)
+        force = kp * e + ki * integral[k] + kd * (target_velocity[k] - qvel[v0 + k])
+        ctrl[u0 + k] = min(max(force, -limit), limit) / gear
