@@ -85,6 +85,7 @@ class PodRemoteSide:
         self.tracker = tracker
         self.state_rate = state_rate
         self.home = np.asarray(home, dtype=float)
+        self._home: tuple[float, float, float] = tuple(self.home.tolist())  # type: ignore[assignment]
         self.scale = float(position_scale)
         self.poses_sent = 0
         self._newest = -math.inf
@@ -96,8 +97,9 @@ class PodRemoteSide:
             if isinstance(msg, OperatorCommand) and packet.send_time > self._newest:
                 self._newest = packet.send_time
                 s = self.scale
-                target = self.home + s * np.array(msg.position)
-                self.world.set_target(target, s * np.array(msg.velocity))
+                (x0, x1, x2), (h0, h1, h2) = msg.position, self._home
+                v0, v1, v2 = msg.velocity
+                self.world.set_target((h0 + s * x0, h1 + s * x1, h2 + s * x2), (s * v0, s * v1, s * v2))
 
     def sense(self, tick: int, t: float) -> None:
         """After the physics step: the tracker's pose (when it reports one) and the robot state."""
@@ -107,11 +109,11 @@ class PodRemoteSide:
             self.endpoint.send(PodPose(reading.t, reading.x, reading.y, reading.yaw), now)
             self.poses_sent += 1
         if tick % self.state_rate.period == 0:
-            position = self.world.tool_position()
-            velocity = self.world.tool_velocity()
+            world, s = self.world, self.scale
+            (p0, p1, p2), (h0, h1, h2) = world.tool_position().tolist(), self._home
+            v0, v1, v2 = world.tool_velocity().tolist()
+            f0, f1, f2 = world.tool_force_raw().tolist()
             state = RobotState(
-                tuple(((position - self.home) / self.scale).tolist()),  # type: ignore[arg-type]
-                tuple((velocity / self.scale).tolist()),  # type: ignore[arg-type]
-                tuple(self.world.tool_force_raw().tolist()),  # type: ignore[arg-type]
+                ((p0 - h0) / s, (p1 - h1) / s, (p2 - h2) / s), (v0 / s, v1 / s, v2 / s), (f0, f1, f2)
             )
             self.endpoint.send(state, now)

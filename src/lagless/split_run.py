@@ -21,6 +21,7 @@ below (jitter, a delay profile).
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import time
@@ -96,6 +97,10 @@ def run_split(
         raise ValueError(f"window must be a positive multiple of {stop_every} ticks, got {window}")
     parent, child = multiprocessing.get_context("fork").Pipe()
     wall0 = time.perf_counter()
+    # Objects alive now are left out of garbage collections (in both processes) while the
+    # run lasts: a collection would touch every one of them, and each first write to a page
+    # shared since the fork costs a page copy.
+    gc.freeze()
     pid = os.fork()
     if pid == 0:  # the robot site
         parent.close()
@@ -108,6 +113,7 @@ def run_split(
     finally:
         parent.close()
         os.waitpid(pid, 0)
+        gc.unfreeze()
     wall = time.perf_counter() - wall0
     return timing._replace(wall_time_s=wall), result
 
@@ -145,8 +151,7 @@ def _operator_site(
         done += timing.ticks
         for name, cost in timing.component_cost_s.items():
             costs.setdefault(name, []).append(cost)
-    conn.send(None)  # the run is over: send the results
-    final = _receive_final(conn)
+    final = _receive_final(conn)  # sent by the robot site as soon as it was over
     forward_received, backward_sent, remote_costs, result = final
     link.forward.stats = ChannelStats.combined(link.forward.stats, forward_received)
     link.backward.stats = ChannelStats.combined(backward_sent, link.backward.stats)
@@ -189,10 +194,9 @@ def _robot_site(
                 costs.setdefault(name, []).append(cost)
             over = bool(stopped) or done >= n_ticks
             conn.send(_Window(_take_in_flight(link.backward), timing.ticks, over))
-            entries = conn.recv()
-            if entries is None:
+            if over:  # the results, while the operator's site runs its last window
                 break
-            _put_in_flight(link.forward, entries)
+            _put_in_flight(link.forward, conn.recv())
         merged = {name: np.concatenate(parts) for name, parts in costs.items()}
         conn.send(("ok", (link.forward.stats, link.backward.stats, merged, remote_result())))
     except BaseException:  # report it to the parent, whatever it is, then exit

@@ -127,9 +127,13 @@ class LocalContactModel:
         (what Fig. 3's switch asks of the propagated model); the model's own state is kept."""
         x = np.array(state, dtype=float).reshape(-1)
         e = np.array(effector, dtype=float).reshape(-1)
-        if x.shape != (6,) or e.shape != (3,) or not (np.isfinite(x).all() and np.isfinite(e).all()):
+        if x.shape != (6,) or e.shape != (3,):
             return False
-        if math.hypot(x[0] - e[0], x[1] - e[1]) > self._reach:  # bounding circles apart: no contact
+        x0, x1, *_ = xs = x.tolist()
+        e0, e1, _ = es = e.tolist()
+        if not math.isfinite(sum(xs) + sum(es)):  # NaN, inf, or so large that it overflows: far away
+            return False
+        if math.hypot(x0 - e0, x1 - e1) > self._reach:  # bounding circles apart: no contact
             return False
         self._effector, self._effector_yaw = e, float(effector_yaw)
         self._pose(x)

@@ -326,6 +326,9 @@ class PodWorld(World):
         self._pre_time = 0.0
         self._pre_qpos = np.zeros(m.nq)
         self._pre_qvel = np.zeros(m.nv)
+        # MjData's arrays, read once: each attribute access builds a new view of the same memory
+        self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
+        self._xfrc = self.data.xfrc_applied
         self._ready = True
         self.reset()
 
@@ -365,10 +368,9 @@ class PodWorld(World):
         self._target_vel = np.zeros(3)
         hold = d.qfrc_bias[self._v] / self._gear  # the weight, as World.reset commands it
         self._integral = np.divide(hold, self._ki, out=np.zeros(3), where=self._ki > 0.0)
-        self._tether_f = (0.0, 0.0)
+        self._tether = np.zeros(2)  # the tether's force (fx, fy) [N]
         if self._kick > 0.0:
-            start = self.params.tether_force_std * self._rng.standard_normal(2)
-            self._tether_f = (float(start[0]), float(start[1]))
+            self._tether = self.params.tether_force_std * self._rng.standard_normal(2)
         mujoco.mj_forward(m, d)
 
     def set_target(self, position: npt.ArrayLike, velocity: npt.ArrayLike = (0.0, 0.0, 0.0)) -> None:
@@ -410,8 +412,8 @@ class PodWorld(World):
         self._tick += 1
         self._apply_pod_forces()
         self._pre_time = float(d.time)
-        self._pre_qpos[:] = d.qpos
-        self._pre_qvel[:] = d.qvel
+        self._pre_qpos[:] = self._qpos
+        self._pre_qvel[:] = self._qvel
         mujoco.mj_step(self.model, d)
         self._judge_contact()
 
@@ -498,15 +500,14 @@ class PodWorld(World):
     def _servo(self) -> None:
         """The Cartesian PID, per axis: kp e + ki ∫e dt + kd (v_target - v), clipped
         (:func:`cartesian_servo`)."""
-        d = self.data
         cartesian_servo(
             self._servo_gains,
             self.home,
             self._target,
             self._target_vel,
-            d.qpos,
-            d.qvel,
-            d.ctrl,
+            self._qpos,
+            self._qvel,
+            self._ctrl,
             self._q.start,
             self._v.start,
             self._u.start,
@@ -518,20 +519,24 @@ class PodWorld(World):
     def _apply_pod_forces(self) -> None:
         # Simplification: the floor's unevenness is the constant tilt alone, the tether a random
         # force at a fixed attachment point, the bearings' friction viscous (joint damping).
-        fx, fy = self._tilt_f
-        torque = 0.0
+        w0 = w1 = 0.0
         if self._kick > 0.0:
-            w = self._normal_pair()
-            phi, kick = self._phi, self._kick
-            tx = phi * self._tether_f[0] + kick * float(w[0])
-            ty = phi * self._tether_f[1] + kick * float(w[1])
-            self._tether_f = (tx, ty)
-            yaw = float(self.data.qpos[self._pq.start + 2])
-            arm = self.params.tether_arm
-            rx, ry = -arm * math.cos(yaw), -arm * math.sin(yaw)  # behind the centre, along body -x
-            torque = rx * ty - ry * tx
-            fx, fy = fx + tx, fy + ty
-        self.data.xfrc_applied[self._pod] = (fx, fy, 0.0, 0.0, 0.0, torque)
+            w0, w1 = self._normal_pair().tolist()
+        fx, fy = self._tilt_f
+        pod_forces(
+            self._xfrc,
+            self._pod,
+            self._qpos,
+            self._pq.start + 2,
+            fx,
+            fy,
+            self._phi,
+            self._kick,
+            self._tether,
+            w0,
+            w1,
+            self.params.tether_arm,
+        )
 
     def _normal_pair(self) -> FloatArray:
         if self._noise_next >= len(self._noise_block):
@@ -744,3 +749,36 @@ def cartesian_servo(
         integral[k] = min(max(integral[k] + e * dt, -bound), bound)
         force = kp * e + ki * integral[k] + kd * (target_velocity[k] - qvel[v0 + k])
         ctrl[u0 + k] = min(max(force, -limit), limit) / gear
+
+
+@kernel
+def pod_forces(
+    xfrc: FloatArray,
+    pod: int,
+    qpos: FloatArray,
+    yaw_at: int,
+    tilt_x: float,
+    tilt_y: float,
+    phi: float,
+    kick: float,
+    tether: FloatArray,
+    w0: float,
+    w1: float,
+    arm: float,
+) -> None:
+    """The pod's applied wrench this tick into ``xfrc`` (MuJoCo's xfrc_applied) row ``pod``:
+    the tilt force (tilt_x, tilt_y) [N] plus, with ``kick`` > 0, the tether's force, a
+    first-order Gauss-Markov process ``f' = phi f + kick w`` (w: two standard normal draws;
+    ``tether`` (2,) [N] updated in place) at ``arm`` [m] behind the centre along the body's
+    -x (the yaw at qpos[yaw_at]), with its moment about z [N·m]."""
+    fx, fy, torque = tilt_x, tilt_y, 0.0
+    if kick > 0.0:
+        tx = phi * tether[0] + kick * w0
+        ty = phi * tether[1] + kick * w1
+        tether[0], tether[1] = tx, ty
+        yaw = qpos[yaw_at]
+        rx, ry = -arm * math.cos(yaw), -arm * math.sin(yaw)
+        torque = rx * ty - ry * tx
+        fx, fy = fx + tx, fy + ty
+    xfrc[pod, 0], xfrc[pod, 1], xfrc[pod, 2] = fx, fy, 0.0
+    xfrc[pod, 3], xfrc[pod, 4], xfrc[pod, 5] = 0.0, 0.0, torque
