@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -13,6 +14,8 @@ from lagless.scenarios.base import ProgressFn
 
 __all__ = ["progress_bar"]
 
+_REFRESH_S = 0.1  # the bar is redrawn at most this often [s]
+
 
 @contextmanager
 def progress_bar(description: str, *, enabled: bool = True, after_s: float = 2.0) -> Iterator[ProgressFn]:
@@ -20,9 +23,10 @@ def progress_bar(description: str, *, enabled: bool = True, after_s: float = 2.0
     start = time.perf_counter()
     bar: Progress | None = None
     task = None
+    shown_at = -math.inf  # when the bar was last drawn [perf_counter s]
 
     def update(fraction: float) -> None:
-        nonlocal bar, task
+        nonlocal bar, task, shown_at
         if not enabled:
             return
         if bar is None:
@@ -36,11 +40,15 @@ def progress_bar(description: str, *, enabled: bool = True, after_s: float = 2.0
                 TimeRemainingColumn(),
                 console=Console(stderr=True),
                 transient=True,
+                auto_refresh=False,  # no refresh thread: a split run forks, and forks best without threads
             )
             bar.start()
             task = bar.add_task(description, total=1.0)
         assert task is not None
-        bar.update(task, completed=fraction)
+        now = time.perf_counter()
+        bar.update(task, completed=fraction, refresh=now - shown_at >= _REFRESH_S or fraction >= 1.0)
+        if now - shown_at >= _REFRESH_S:
+            shown_at = now
 
     try:
         yield update

@@ -1,10 +1,12 @@
 """The real-time factor of one ``catching`` trial (the space paper), against its target of 20,
-beside the same trial with the paper's propagation loop (``link.propagation=paper_loop``:
-T_d / T_s Ralston steps every 2 ms sample), and where the time of a tick goes.
+beside the same trial with both sites in one process (``link.split_sites=false``) and with
+the paper's propagation loop (``link.propagation=paper_loop``: T_d / T_s Ralston steps every
+2 ms sample), and where the time of a tick goes.
 
 One trial at 1 s round trip with the full prediction: the pod is pushed at 0.5 s and caught
-about 3 s later. The component costs come from one profiled trial (µs per 1 ms tick, the
-scheduler's per-call timing averaged over the trial's ticks).
+about 3 s later (seeds 0, 1, ...: trials of 3.7-8.2 s). The component costs come from one
+profiled trial (µs per 1 ms tick, the scheduler's per-call timing averaged over the trial's
+ticks), per site: split, the two sites run at once, each in its own process.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from rich.table import Table
 from lagless.bench.timing import real_time_factor
 from lagless.config import apply_overrides
 from lagless.scenarios import get_scenario
+from lagless.scenarios.space_trial import OPERATOR_SITE, ROBOT_SITE
 
 __all__ = ["catching_runs", "print_catching"]
 
@@ -31,8 +34,10 @@ def catching_runs(repeat: int) -> dict[str, Any]:
     scenario = get_scenario("catching")
     config = apply_overrides(scenario.default_config(), _SETTINGS)
     scenario.run(apply_overrides(config, ["duration=1"]), seed=0)  # warm-up, not counted
-    runs = max(1, min(repeat, 3))
+    runs = max(1, repeat)
     factors = [real_time_factor(scenario.run(config, seed=i)) for i in range(runs)]
+    one_process = apply_overrides(config, ["link.split_sites=false"])
+    unsplit = [real_time_factor(scenario.run(one_process, seed=i)) for i in range(runs)]
     paper = real_time_factor(scenario.run(apply_overrides(config, ["link.propagation=paper_loop"]), seed=0))
     profiled = scenario.run(config, seed=0, profile=True)
     timing = profiled.timing
@@ -46,6 +51,8 @@ def catching_runs(repeat: int) -> dict[str, Any]:
         "runs": runs,
         "real_time_factor_median": median,
         "real_time_factor_min": float(np.min(factors)),
+        "real_time_factor_one_process_median": float(np.median(unsplit)),
+        "real_time_factor_one_process_min": float(np.min(unsplit)),
         "real_time_factor_paper_loop": paper,
         "tick_cost_us": costs,
         "target": {
@@ -60,21 +67,30 @@ def catching_runs(repeat: int) -> dict[str, Any]:
 def print_catching(console: Console, result: dict[str, Any]) -> None:
     """The rows of :func:`catching_runs` as a table."""
     costs = result["tick_cost_us"]
-    parts = ", ".join(
-        f"{name} {us:.0f}" for name, us in sorted(costs.items(), key=lambda kv: -kv[1]) if us >= 1
-    )
+    sites = []
+    for site, names in (("operator's site", OPERATOR_SITE), ("robot site", ROBOT_SITE)):
+        mine = {name: us for name, us in costs.items() if name in names}
+        parts = ", ".join(f"{n} {us:.0f}" for n, us in sorted(mine.items(), key=lambda kv: -kv[1]) if us >= 1)
+        sites.append(f"{site} {sum(mine.values()):.0f} ({parts})")
     table = Table(
         title="catching trial (space paper)",
-        caption=f"{result['settings']}; µs per 1 ms tick: {parts} (total {sum(costs.values()):.0f})",
+        caption=f"{result['settings']}; µs per 1 ms tick, each site in its own process: {'; '.join(sites)}",
     )
     for column in ("what", "median", "min", "target", "meets target"):
         table.add_column(column, justify="left" if column == "what" else "right")
     table.add_row(
-        f"RTF, {result['runs']} trials of ~{result['sim_seconds_per_run']:.1f} s, incremental propagation",
+        f"RTF, {result['runs']} trials, the sites split over two processes",
         f"{result['real_time_factor_median']:.2f}",
         f"{result['real_time_factor_min']:.2f}",
         f"≥ {_TARGET:g}",
         "yes" if result["target"]["met"] else "no",
+    )
+    table.add_row(
+        "RTF, both sites in one process (link.split_sites=false)",
+        f"{result['real_time_factor_one_process_median']:.2f}",
+        f"{result['real_time_factor_one_process_min']:.2f}",
+        "",
+        "",
     )
     table.add_row(
         "RTF, the paper's loop (T_d / T_s steps a sample)",

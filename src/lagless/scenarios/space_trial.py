@@ -65,7 +65,9 @@ from lagless.world.pod_world import Impact, PodWorld, PodWorldParams, build_pod_
 
 __all__ = [
     "ESTIMATORS",
+    "OPERATOR_SITE",
     "PROPAGATIONS",
+    "ROBOT_SITE",
     "UNITS",
     "Launch",
     "SpaceConfig",
@@ -300,6 +302,11 @@ UNITS = {
     "robot_force": "N",
 }
 """The unit of each series of a trial."""
+
+OPERATOR_SITE = ("operator", "local", "device", "local_recorder")
+"""The scheduled components of a trial's operator's site (the rest are the robot site's)."""
+ROBOT_SITE = ("remote_control", "launch", "world", "remote_sense", "remote_recorder")
+"""The scheduled components of a trial's robot site."""
 
 _REMOTE_LAYOUT = {name: _LAYOUT[name] for name in ("pod_true", "robot_position", "robot_force")}
 _LOCAL_LAYOUT = {name: width for name, width in _LAYOUT.items() if name not in _REMOTE_LAYOUT}

@@ -331,6 +331,30 @@ class PodWorld(World):
         self._xfrc = self.data.xfrc_applied
         self._ready = True
         self.reset()
+        self._load_kernels()
+
+    def _load_kernels(self) -> None:
+        """Call this world's kernels once on scratch copies (nothing of the world changes), so
+        they are compiled or loaded here, not on the first tick (nor in a forked process)."""
+        scratch = np.zeros(3)
+        cartesian_servo(
+            self._servo_gains,
+            self.home,
+            scratch,
+            scratch,
+            self._qpos.copy(),
+            self._qvel.copy(),
+            self._ctrl.copy(),
+            self._q.start,
+            self._v.start,
+            self._u.start,
+            np.zeros(3),
+            1.0,
+            1.0,
+        )
+        pod_forces(
+            self._xfrc.copy(), self._pod, self._qpos, 0, 0.0, 0.0, 0.0, 0.0, np.zeros(2), 0.0, 0.0, 0.0
+        )
 
     # --- commands -------------------------------------------------------------------------
     def reset(

@@ -1,0 +1,106 @@
+"""Split runs (lagless.split_run): the robot site in a forked process gives exactly the run
+of one process, ends on the same tick, and fails with a readable error."""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+
+import numpy as np
+import pytest
+
+from lagless.clock import Scheduler
+from lagless.config import apply_overrides
+from lagless.link import SimulatedLink
+from lagless.link.stats import ChannelStats
+from lagless.operators import InterceptingOperator
+from lagless.scenarios.space import SpaceCatching, _home, _stopper, draw_launch
+from lagless.scenarios.space_trial import run_trial
+from lagless.split_run import SplitRunError, run_split, split_window
+
+pytestmark = pytest.mark.skipif(
+    "fork" not in multiprocessing.get_all_start_methods(), reason="split runs need fork"
+)
+
+
+def _trial(split: bool, *overrides: str, seed: int = 0, length: float = 4.0):
+    scenario = SpaceCatching()
+    config = apply_overrides(scenario.default_config(), ["delay=1", f"link.split_sites={split}", *overrides])
+    home = _home(config)
+    draw, trial = np.random.default_rng(seed).spawn(2)
+    launch = draw_launch(config, home, draw)
+
+    def hand(display, mapping, r):
+        return InterceptingOperator(config.arm, display, config.intercept, mapping, rng=r)
+
+    return run_trial(
+        config.setup(), launch, hand, launch.time + length, trial, should_stop=_stopper(config, home)
+    )
+
+
+def _same_stats(a: ChannelStats, b: ChannelStats) -> None:
+    assert dataclasses.asdict(a) == dataclasses.asdict(b)
+
+
+@pytest.mark.parametrize("overrides", [(), ("link.loss=0.2",)])
+def test_a_split_trial_is_the_trial_of_one_process(overrides):
+    """Every series, the world's verdicts, what the local side received and both directions'
+    link counters are equal, not close: the sites see the same packets at the same ticks."""
+    one, split = _trial(False, *overrides), _trial(True, *overrides)
+    assert split.timing.ticks == one.timing.ticks
+    np.testing.assert_array_equal(split.time, one.time)
+    assert split.series.keys() == one.series.keys()
+    for name in one.series:
+        np.testing.assert_array_equal(split.series[name], one.series[name], err_msg=name)
+    assert split.impacts == one.impacts and split.caught == one.caught
+    assert split.arrivals == one.arrivals and split.switches == one.switches
+    _same_stats(split.link.forward.stats, one.link.forward.stats)
+    _same_stats(split.link.backward.stats, one.link.backward.stats)
+    assert split.link.forward.stats.delivered_packets > 1000
+
+
+def test_a_split_trial_ends_on_the_tick_its_stop_rule_says():
+    """The stop rule (the catch, then ``after_catch``) is polled on the robot site; the
+    operator's site stops on the same tick, short of the time limit."""
+    one, split = _trial(False, length=20.0), _trial(True, length=20.0)
+    assert one.caught and split.timing.ticks == one.timing.ticks < 20_000
+    assert len(split.time) == len(one.time)
+
+
+def test_split_window_needs_a_delay_bounded_below():
+    rng = np.random.default_rng(0)
+    assert split_window(SimulatedLink.symmetric(1.0, rng)) == 200  # 500 ticks one way: 200 <= 250
+    assert split_window(SimulatedLink.symmetric(2.0, rng)) == 500
+    assert split_window(SimulatedLink.symmetric(0.5, rng)) == 100
+    assert split_window(SimulatedLink.symmetric(0.2, rng)) == 0  # under two stop periods
+    assert split_window(SimulatedLink.symmetric(0.0, rng)) == 0
+    assert split_window(SimulatedLink.symmetric(1.0, rng, jitter=0.01)) == 0  # jitter: no bound
+
+
+def test_a_failing_robot_site_is_a_readable_error_not_a_hang():
+    link = SimulatedLink.symmetric(1.0, np.random.default_rng(0))
+    local, remote = Scheduler(), Scheduler()
+    local.add("idle", "haptics", lambda tick, t: None)
+
+    def breaks(tick: int, t: float) -> None:
+        if tick == 250:
+            raise RuntimeError("the world broke at tick 250")
+
+    remote.add("world", "haptics", breaks)
+    with pytest.raises(SplitRunError, match="the world broke at tick 250"):
+        run_split(local, remote, link, 1000, 200, remote_result=lambda: None)
+
+
+def test_split_run_refuses_a_window_off_the_stop_period():
+    link = SimulatedLink.symmetric(1.0, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="multiple of 100"):
+        run_split(Scheduler(), Scheduler(), link, 10, 150, remote_result=lambda: None)
+
+
+def test_combined_stats_take_each_counter_from_where_it_is_kept():
+    sender, receiver = ChannelStats(), ChannelStats()
+    sender.count_sent(10, 0.5)
+    sender.lost_random = 2
+    receiver.delivered_packets, receiver.latencies = 1, [0.5]
+    both = ChannelStats.combined(sender, receiver)
+    assert (both.sent_packets, both.lost_random, both.delivered_packets, both.latencies) == (1, 2, 1, [0.5])
