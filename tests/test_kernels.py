@@ -14,6 +14,9 @@ from hypothesis import strategies as st
 from lagless import jit
 from lagless.control import phantom_kernels as pk
 from lagless.control.phantom import VirtualRobot
+from lagless.operators.device import HapticDevice, device_preset, device_step
+from lagless.rendering.fixtures import catching_fixtures, fixture_force
+from lagless.world.pod_world import cartesian_servo, pod_forces
 
 pytestmark = pytest.mark.skipif(not jit.ENABLED, reason="kernels run interpreted (LAGLESS_JIT=0)")
 
@@ -67,3 +70,49 @@ def test_robot_step_kernel(q, w, target, force, dt):
         states.append(np.concatenate((qa, wa, integral)))
     same(*states)
     assert math.isfinite(states[0].sum())
+
+
+FIXTURES = catching_fixtures()
+DEVICE = HapticDevice(device_preset("omni"))
+finite3 = three(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2))
+force3 = three(st.floats(-20.0, 20.0), st.floats(-20.0, 20.0), st.floats(-20.0, 20.0))
+
+
+@given(finite3, three(rate, rate, rate))
+def test_fixture_force_kernel(x, v):
+    args = (FIXTURES._packed, FIXTURES.max_force, np.array(x), np.array(v))
+    same(fixture_force(*args), fixture_force.py_func(*args))
+
+
+@given(finite3, three(rate, rate, rate), force3, force3, st.floats(0.0, 0.5))
+def test_device_step_kernel(x, v, hand, motor, hand_mass):
+    args = (
+        DEVICE._constants,
+        np.array(x),
+        np.array(v),
+        np.array(hand),
+        np.array(motor),
+        0.045 + hand_mass,
+        0.001,
+    )
+    same(device_step(*args), device_step.py_func(*args))
+
+
+@given(finite3, finite3, three(rate, rate, rate), st.floats(-1.0, 1.0))
+def test_world_kernels(target, q, v, yaw):
+    outs = []
+    for servo, forces in ((cartesian_servo, pod_forces), (cartesian_servo.py_func, pod_forces.py_func)):
+        qpos, qvel, ctrl, integral = (
+            np.array((*q, yaw)),
+            np.array((*v, 0.0)),
+            np.zeros(3),
+            np.array((0.01, 0.0, -0.01)),
+        )
+        gains = np.array((10.0, 40.0, 50.0, 0.0, 0.0, 10.0, 1.0, 2.0, 2.0, 1.0, 1.0, 1.0))
+        servo(
+            gains, np.zeros(3), np.array(target), np.zeros(3), qpos, qvel, ctrl, 0, 0, 0, integral, 0.002, 8.5
+        )
+        xfrc, tether = np.zeros((3, 6)), np.array((0.004, -0.002))
+        forces(xfrc, 1, qpos, 3, -0.0005, 0.0008, 0.998, 0.0003, tether, 0.3, -1.2, 0.01)
+        outs.append(np.concatenate((ctrl, integral, xfrc.ravel(), tether)))
+    same(*outs)

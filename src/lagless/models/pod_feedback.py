@@ -96,6 +96,7 @@ class PodFeedback:
         self.switch = switch
         self.display = display
         self.origin = np.asarray(origin, dtype=float)
+        self._origin: tuple[float, float, float] = tuple(self.origin.tolist())  # type: ignore[assignment]
         self.scale = float(scale)
         self.effector_yaw = float(effector_yaw)
         self.pod = pod
@@ -119,7 +120,9 @@ class PodFeedback:
         self.in_contact = False  # the local model's effector touches its pod
         self.pod_delayed: PodView | None = None
         self.pod_shown: FloatArray | None = None  # the state of the model in use (6,)
-        self.robot_delayed: FloatArray | None = None
+        self._robot_delayed: tuple[float, float, float] | None = None  # device frame [m]
+        self.effector = robot.position
+        """The virtual robot's end effector at the last sample, world frame (3,) [m]."""
         self.force_out = np.zeros(3)  # on the device [N]
         self.model = ActiveModel.PROPAGATED
 
@@ -133,7 +136,15 @@ class PodFeedback:
                 self._measurement = PodMeasurement(estimate.t, model_state(estimate, self.pod))
                 self.pod_delayed = PodView.from_estimate(estimate)
         elif isinstance(msg, RobotState):
-            self.robot_delayed = self.origin + self.scale * np.array(msg.position)
+            self._robot_delayed = msg.position  # mapped to the world when the display draws it
+
+    @property
+    def robot_delayed(self) -> FloatArray | None:
+        """The newest remote robot position received, world frame (3,) [m]; None before one."""
+        if self._robot_delayed is None:
+            return None
+        out: FloatArray = self.origin + self.scale * np.array(self._robot_delayed)
+        return out
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         if self._unstamped:  # the poses handed over this tick arrived at t
@@ -153,8 +164,10 @@ class PodFeedback:
     def _sample(self, t: float, position: np.ndarray) -> None:
         """One sample of the local controller (the module docstring's steps 1-4)."""
         robot = self.robot
-        effector, effector_velocity = robot.track(self.origin + self.scale * position, self._dt)
-        box = effector + self._box_offset
+        (o0, o1, o2), s = self._origin, self.scale
+        x0, x1, x2 = position.tolist()
+        effector, effector_velocity = robot.track((o0 + s * x0, o1 + s * x1, o2 + s * x2), self._dt)
+        self.effector = effector
         prediction = self.propagator.update(t, self._measurement)
         self._measurement = None
         self.prediction = prediction
@@ -165,12 +178,15 @@ class PodFeedback:
             elif self.model is ActiveModel.LOCAL:  # contact in the model in use: the local one
                 touching = self.in_contact
             else:
-                touching = self.local.touching(prediction.state, box, self.effector_yaw)
+                touching = self.local.touching(
+                    prediction.state, effector + self._box_offset, self.effector_yaw
+                )
             step = self.switch.update(t, touching)
             if step.reset_local:
                 self.local.reset(prediction.state)  # Fig. 3: no jump at the switch
             self.model = step.model
             if step.model is ActiveModel.LOCAL:
+                box = effector + self._box_offset
                 local = self.local.step(self._dt, box, effector_velocity, self.effector_yaw)
                 force = local.force_on_effector
                 self.pod_shown = local.state

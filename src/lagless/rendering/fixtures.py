@@ -123,25 +123,25 @@ class VirtualFixtures:
         """The fixtures' force on the handle [N] at ``position`` [m] moving at ``velocity``
         [m/s]; zero inside the allowed region and for a non-finite input, bounded by
         ``max_force``."""
-        x0, x1, x2 = _three(position)
-        v0, v1, v2 = _three(velocity)
-        return np.array(fixture_force(self._packed, self.max_force, x0, x1, x2, v0, v1, v2))
+        return np.array(fixture_force(self._packed, self.max_force, _three(position), _three(velocity)))
 
 
-def _three(v: npt.ArrayLike) -> list[float]:
-    """Three plain floats (the common case, a float array (3,), fast)."""
+def _three(v: npt.ArrayLike) -> FloatArray:
+    """``v`` as a float array (3,): itself in the common case (fast)."""
     if type(v) is np.ndarray and v.shape == (3,) and v.dtype == np.float64:
-        out: list[float] = v.tolist()
-        return out
-    return list(np.asarray(v, dtype=float).reshape(3).tolist())
+        return v
+    out: FloatArray = np.array(v, dtype=float).reshape(3)
+    return out
 
 
 @kernel
 def fixture_force(
-    planes: FloatArray, limit: float, x0: float, x1: float, x2: float, v0: float, v1: float, v2: float
+    planes: FloatArray, limit: float, x: FloatArray, v: FloatArray
 ) -> tuple[float, float, float]:
-    """The module docstring's force law summed over ``planes`` (N, 8) = (normal, point,
-    stiffness, damping) per row, bounded by ``limit`` [N]; zero for a non-finite input."""
+    """The module docstring's force law at the handle's position ``x`` (3,) [m] and velocity
+    ``v`` (3,) [m/s], summed over ``planes`` (N, 8) = (normal, point, stiffness, damping) per
+    row, bounded by ``limit`` [N]; zero for a non-finite input."""
+    x0, x1, x2, v0, v1, v2 = x[0], x[1], x[2], v[0], v[1], v[2]
     if not math.isfinite(x0 + x1 + x2 + v0 + v1 + v2):
         return 0.0, 0.0, 0.0
     fx = fy = fz = 0.0

@@ -374,7 +374,7 @@ def run_trial(
             prediction.time if prediction is not None else math.nan,
             *(shown[:2].tolist() if shown is not None else _NAN2),
             float(feedback.model is ActiveModel.LOCAL),
-            *robot.position.tolist(),
+            *feedback.effector.tolist(),
             *device.position.tolist(),
             *device.velocity.tolist(),
             *hands.hand_force.tolist(),

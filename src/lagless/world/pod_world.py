@@ -64,6 +64,8 @@ __all__ = [
     "PodWorld",
     "PodWorldParams",
     "build_pod_world",
+    "cartesian_servo",
+    "pod_forces",
 ]
 
 FloatArray = npt.NDArray[np.float64]
