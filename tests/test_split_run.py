@@ -69,10 +69,9 @@ def test_a_split_trial_ends_on_the_tick_its_stop_rule_says():
 
 def test_split_window_needs_a_delay_bounded_below():
     rng = np.random.default_rng(0)
-    assert split_window(SimulatedLink.symmetric(1.0, rng)) == 200  # 500 ticks one way: 200 <= 250
-    assert split_window(SimulatedLink.symmetric(2.0, rng)) == 500
-    assert split_window(SimulatedLink.symmetric(0.5, rng)) == 100
-    assert split_window(SimulatedLink.symmetric(0.2, rng)) == 0  # under two stop periods
+    assert split_window(SimulatedLink.symmetric(1.0, rng)) == 100  # 500 ticks one way
+    assert split_window(SimulatedLink.symmetric(0.2, rng)) == 100  # 100 ticks: just enough
+    assert split_window(SimulatedLink.symmetric(0.19, rng)) == 0
     assert split_window(SimulatedLink.symmetric(0.0, rng)) == 0
     assert split_window(SimulatedLink.symmetric(1.0, rng, jitter=0.01)) == 0  # jitter: no bound
 
@@ -88,12 +87,12 @@ def test_a_failing_robot_site_is_a_readable_error_not_a_hang():
 
     remote.add("world", "haptics", breaks)
     with pytest.raises(SplitRunError, match="the world broke at tick 250"):
-        run_split(local, remote, link, 1000, 200, remote_result=lambda: None)
+        run_split(local, remote, link, 1000, 100, remote_result=lambda: None)
 
 
-def test_split_run_refuses_a_window_off_the_stop_period():
-    link = SimulatedLink.symmetric(1.0, np.random.default_rng(0))
-    with pytest.raises(ValueError, match="multiple of 100"):
+def test_split_run_refuses_a_window_longer_than_the_delay():
+    link = SimulatedLink.symmetric(0.2, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="least one-way delay"):
         run_split(Scheduler(), Scheduler(), link, 10, 150, remote_result=lambda: None)
 
 

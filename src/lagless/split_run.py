@@ -1,22 +1,27 @@
 """A simulated run's two sites in two processes, the link's delay as their lookahead.
 
 The operator's site and the robot site share nothing but the link's packets, and a packet
-sent at tick k arrives no earlier than k + D, D the link's least one-way delay in ticks. So
-the sites need not run in lock step: with windows j of L_j ticks, L_j + L_(j+1) <= D, the
-robot site runs window j + 1 while the operator's site runs window j, and they swap the
-packets in flight between windows (conservative parallel discrete-event simulation, with the delay as the
-lookahead). Every packet still reaches its receiver before the tick it arrives at, in the
-same order, so a split run gives exactly the sequential run's results (a test checks it)
-while each site has a core of its own.
+sent at tick k arrives no earlier than k + D, D the link's least one-way delay in ticks
+(conservative parallel discrete-event simulation, with the delay as the lookahead). So the
+sites need not run in lock step. Both run in windows of one stop period (``stop_every``
+ticks) and report after each: the robot site sends the packets it sent and whether the run
+stopped, the operator's site the packets it sent. Before a window [s, s + W):
+
+- the robot site waits until the operator's site has done s + W - D_forward ticks (every
+  packet arriving in the window has then been sent and handed over);
+- the operator's site waits until the robot site has done s ticks: the stop rule's verdict
+  at s, and (with D_backward >= W) every packet arriving in the window.
+
+So the robot site may run up to about D / W windows ahead, the operator's site none; each
+has a core of its own. Every packet still reaches its receiver before the tick it arrives
+at, in the same order, and the stop rule is polled on the same ticks as in one process, so
+a split run gives exactly the results of one process (a test checks it).
 
 The robot site runs in a child process forked from the caller (POSIX ``fork``: it
 inherits the built sites, nothing is pickled but the packets in flight and the results);
-the operator's site runs in the caller. The child evaluates the run's stop rule (on the
-robot site's state, every ``stop_every`` ticks as :meth:`Scheduler.run` does), so both
-sites end on the same tick. The first window is one stop period (the operator's site
-waits for it), the others L = :func:`split_window`. :func:`split_window` says whether a run can be split: not
-without ``fork``, nor where the delay is shorter than two stop periods or not bounded
-below (jitter, a delay profile).
+the operator's site runs in the caller. :func:`split_window` says whether a run can be
+split: not without ``fork``, nor where a direction's delay is shorter than one stop period
+or not bounded below (jitter, a delay profile).
 """
 
 from __future__ import annotations
@@ -46,27 +51,28 @@ class SplitRunError(LaglessError, RuntimeError):
     """The robot site's process failed; the message carries its error."""
 
 
-def split_window(link: SimulatedLink, stop_every: int = 100) -> int:
-    """The window [ticks] a run over ``link`` can be split with, 0 where it cannot.
+def _delay_ticks(channel: Channel) -> int:
+    """The least one-way delay of ``channel`` in whole ticks."""
+    return int(channel.least_delay() / TICK + 1e-6)
 
-    The largest multiple of ``stop_every`` ticks that is at most half the least one-way
-    delay of either direction (so the stop rule is polled on the same ticks as in one
-    process). 0 without ``fork``, or where a direction's delay is not bounded below.
-    """
+
+def split_window(link: SimulatedLink, stop_every: int = 100) -> int:
+    """The window [ticks] a run over ``link`` can be split with (``stop_every``), 0 where it
+    cannot: without ``fork``, or where a direction's least delay is under one window."""
     if "fork" not in multiprocessing.get_all_start_methods():
         return 0
-    least = min(link.forward.least_delay(), link.backward.least_delay())
-    half = int(least / TICK + 1e-6) // 2
-    return (half // stop_every) * stop_every
+    least = min(_delay_ticks(link.forward), _delay_ticks(link.backward))
+    return stop_every if least >= stop_every else 0
 
 
 @dataclass
-class _Window:
-    """What the robot site sends after each window: its packets sent, and whether it stopped."""
+class _Report:
+    """What a site sends after each window: the packets it sent, its ticks done, and (the
+    robot site) whether the run is over."""
 
     entries: list[Any]
-    ticks: int
-    stopped: bool
+    done: int
+    over: bool = False
 
 
 def run_split(
@@ -78,23 +84,24 @@ def run_split(
     *,
     remote_result: Callable[[], Any],
     remote_stop: Callable[[], bool] | None = None,
-    stop_every: int = 100,
     on_progress: Callable[[int], None] | None = None,
     profile: bool = False,
 ) -> tuple[RunTiming, Any]:
     """Run ``local`` in this process and ``remote`` in a forked one, for at most ``n_ticks``.
 
     link: the link between them (``local`` sends on its forward channel); window: from
-    :func:`split_window` (> 0); remote_result: called in the child once the run is over, its
-    (picklable) value is returned here; remote_stop: the stop rule, polled on the robot
-    site every ``stop_every`` ticks; on_progress: called here with the ticks done.
+    :func:`split_window` (> 0), also the period the stop rule is polled at;
+    remote_result: called in the child once the run is over, its (picklable) value is
+    returned here; remote_stop: the stop rule, polled on the robot site; on_progress:
+    called here with the ticks done.
 
     Returns the run's timing (the wall time of the whole split run; with ``profile``, every
     component's per-call costs from both processes) and ``remote_result()``'s value. On
     return, ``link``'s statistics are both directions' as one process would have them.
     """
-    if window <= 0 or window % stop_every:
-        raise ValueError(f"window must be a positive multiple of {stop_every} ticks, got {window}")
+    lead = min(_delay_ticks(link.forward), _delay_ticks(link.backward))
+    if window <= 0 or lead < window:
+        raise ValueError(f"window must be in (0, {lead}] ticks (the least one-way delay), got {window}")
     parent, child = multiprocessing.get_context("fork").Pipe()
     wall0 = time.perf_counter()
     # Objects alive now are left out of garbage collections (in both processes) while the
@@ -104,18 +111,30 @@ def run_split(
     pid = os.fork()
     if pid == 0:  # the robot site
         parent.close()
-        _robot_site(child, remote, link, n_ticks, window, remote_result, remote_stop, stop_every, profile)
+        _robot_site(child, remote, link, n_ticks, window, remote_result, remote_stop, profile)
     child.close()
     try:
-        timing, result = _operator_site(
-            parent, local, link, n_ticks, window, on_progress, stop_every, profile
-        )
+        timing, result = _operator_site(parent, local, link, n_ticks, window, on_progress, profile)
     finally:
         parent.close()
         os.waitpid(pid, 0)
         gc.unfreeze()
     wall = time.perf_counter() - wall0
     return timing._replace(wall_time_s=wall), result
+
+
+class _Costs:
+    """The per-call costs of a site's components, gathered over its windows."""
+
+    def __init__(self) -> None:
+        self._parts: dict[str, list[np.ndarray]] = {}
+
+    def add(self, timing: RunTiming) -> None:
+        for name, cost in timing.component_cost_s.items():
+            self._parts.setdefault(name, []).append(cost)
+
+    def merged(self) -> dict[str, np.ndarray]:
+        return {name: np.concatenate(parts) for name, parts in self._parts.items()}
 
 
 def _operator_site(
@@ -125,37 +144,40 @@ def _operator_site(
     n_ticks: int,
     window: int,
     on_progress: Callable[[int], None] | None,
-    stop_every: int,
     profile: bool,
 ) -> tuple[RunTiming, Any]:
     limit = n_ticks
     done = 0
     remote_done = 0
-    remote_over = False
-    costs: dict[str, list[np.ndarray]] = {}
-    while done < limit:
-        size = stop_every if done == 0 else window  # the robot site's windows, one behind
-        if not remote_over:  # the robot site's window j (it runs one ahead of this side)
-            report = _receive(conn)
-            _put_in_flight(link.backward, report.entries)
-            remote_done += report.ticks
-            if report.stopped or remote_done >= n_ticks:
-                remote_over = True
-                limit = remote_done
-            else:  # what it needs for window j + 1: everything this side sent so far
-                conn.send(_take_in_flight(link.forward))
+    costs = _Costs()
+
+    def take(report: _Report) -> None:
+        nonlocal remote_done, limit
+        _put_in_flight(link.backward, report.entries)
+        remote_done = report.done
+        if report.over:
+            limit = remote_done
+
+    while True:
+        while remote_done < limit and (remote_done < done or conn.poll()):
+            take(_receive(conn))  # the robot site's verdict at ``done``, and its packets
+        if done >= limit:
+            break
         progress = None if on_progress is None else (lambda k, start=done: on_progress(start + k))
         timing = local.run(
-            min(size, limit - done), on_progress=progress, progress_every=stop_every, profile=profile
+            min(window, limit - done), on_progress=progress, progress_every=window, profile=profile
         )
         done += timing.ticks
-        for name, cost in timing.component_cost_s.items():
-            costs.setdefault(name, []).append(cost)
-    final = _receive_final(conn)  # sent by the robot site as soon as it was over
-    forward_received, backward_sent, remote_costs, result = final
+        costs.add(timing)
+        if remote_done < limit:  # (the robot site needs no more once it is over)
+            try:
+                conn.send(_Report(_take_in_flight(link.forward), done))
+            except BrokenPipeError:  # it is over, or failed: what it sent before its end says which
+                pass
+    forward_received, backward_sent, remote_costs, result = _receive_final(conn)
     link.forward.stats = ChannelStats.combined(link.forward.stats, forward_received)
     link.backward.stats = ChannelStats.combined(backward_sent, link.backward.stats)
-    merged = {name: np.concatenate(parts) for name, parts in costs.items()}
+    merged = costs.merged()
     merged.update(remote_costs)
     return RunTiming(done, done * TICK, 0.0, None, merged), result
 
@@ -168,7 +190,6 @@ def _robot_site(
     window: int,
     remote_result: Callable[[], Any],
     remote_stop: Callable[[], bool] | None,
-    stop_every: int,
     profile: bool,
 ) -> None:
     """The child's whole life: windows until the run is over, the results, then exit."""
@@ -182,23 +203,24 @@ def _robot_site(
                 return True
             return False
 
+        lead = _delay_ticks(link.forward)
         done = 0
-        costs: dict[str, list[np.ndarray]] = {}
+        local_done = 0
+        costs = _Costs()
         while True:
-            size = stop_every if done == 0 else window
-            timing = remote.run(
-                min(size, n_ticks - done), should_stop=stop, progress_every=stop_every, profile=profile
-            )
+            size = min(window, n_ticks - done)
+            while local_done < done + size - lead or conn.poll():  # every packet due in the window
+                report: _Report = conn.recv()
+                _put_in_flight(link.forward, report.entries)
+                local_done = report.done
+            timing = remote.run(size, should_stop=stop, progress_every=window, profile=profile)
             done += timing.ticks
-            for name, cost in timing.component_cost_s.items():
-                costs.setdefault(name, []).append(cost)
+            costs.add(timing)
             over = bool(stopped) or done >= n_ticks
-            conn.send(_Window(_take_in_flight(link.backward), timing.ticks, over))
-            if over:  # the results, while the operator's site runs its last window
+            conn.send(_Report(_take_in_flight(link.backward), done, over))
+            if over:  # the results, while the operator's site catches up
                 break
-            _put_in_flight(link.forward, conn.recv())
-        merged = {name: np.concatenate(parts) for name, parts in costs.items()}
-        conn.send(("ok", (link.forward.stats, link.backward.stats, merged, remote_result())))
+        conn.send(("ok", (link.forward.stats, link.backward.stats, costs.merged(), remote_result())))
     except BaseException:  # report it to the parent, whatever it is, then exit
         status = 1
         try:
@@ -210,12 +232,12 @@ def _robot_site(
         os._exit(status)  # no atexit handlers, no flushing of the parent's buffers
 
 
-def _receive(conn: Connection) -> _Window:
+def _receive(conn: Connection) -> _Report:
     message = _recv(conn)
-    if isinstance(message, _Window):
+    if isinstance(message, _Report):
         return message
     _raise(message)
-    raise SplitRunError(f"the robot site sent {type(message).__name__}, not a window")
+    raise SplitRunError(f"the robot site sent {type(message).__name__}, not a report")
 
 
 def _receive_final(conn: Connection) -> tuple[ChannelStats, ChannelStats, dict[str, np.ndarray], Any]:
@@ -251,4 +273,3 @@ def _put_in_flight(channel: Channel, entries: list[Any]) -> None:
     """Hand the sender's packets in flight to the receiver's copy of ``channel``."""
     for entry in entries:
         channel.put_in_flight(entry)
-
