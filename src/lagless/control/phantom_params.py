@@ -28,8 +28,10 @@ def vec3(v: npt.ArrayLike, what: str) -> tuple[float, float, float]:
     if type(v) is np.ndarray and v.shape == (3,) and v.dtype == np.float64:  # the common case, fast
         a, b, c = v.tolist()
         return a, b, c
-    if isinstance(v, tuple) and len(v) == 3 and all(type(x) is float for x in v):  # plain floats, fast
-        return v[0], v[1], v[2]
+    if isinstance(v, tuple) and len(v) == 3:  # plain floats, fast
+        a, b, c = v
+        if type(a) is float and type(b) is float and type(c) is float:
+            return a, b, c
     try:
         a, b, c = np.asarray(v, dtype=float).reshape(3).tolist()
     except (TypeError, ValueError):

@@ -152,13 +152,16 @@ class PodFeedback:
             self._unstamped.clear()
         if round(t / TICK) % self.control_period == 0:
             self._sample(t, position)
-        force = self.contact_force  # the operator feels what the virtual robot feels
+        # the operator feels what the virtual robot feels, plus the fixtures (in plain floats)
+        fx, fy, fz = self.contact_force.tolist()
         if self.fixtures is not None:
-            force = force + self.fixtures.force(position, velocity)
-        norm = math.hypot(*force.tolist())
+            gx, gy, gz = self.fixtures.force_floats(position, velocity)
+            fx, fy, fz = fx + gx, fy + gy, fz + gz
+        norm = math.hypot(fx, fy, fz)
         if norm > self.max_force:  # the device's peak: the direction kept
-            force = force * (self.max_force / norm)
-        self.force_out = force
+            scale = self.max_force / norm
+            fx, fy, fz = fx * scale, fy * scale, fz * scale
+        force = self.force_out = np.array((fx, fy, fz))
         return force
 
     def _sample(self, t: float, position: np.ndarray) -> None:
@@ -214,5 +217,10 @@ class PodFeedback:
         return OperatorCommand(
             tuple(device.position.tolist()),  # type: ignore[arg-type]
             tuple(device.velocity.tolist()),  # type: ignore[arg-type]
-            tuple(-f for f in device.force.tolist()),  # type: ignore[arg-type]
+            _negated(device.force.tolist()),
         )
+
+
+def _negated(v: list[float]) -> tuple[float, float, float]:
+    a, b, c = v
+    return -a, -b, -c

@@ -123,7 +123,11 @@ class VirtualFixtures:
         """The fixtures' force on the handle [N] at ``position`` [m] moving at ``velocity``
         [m/s]; zero inside the allowed region and for a non-finite input, bounded by
         ``max_force``."""
-        return np.array(fixture_force(self._packed, self.max_force, _three(position), _three(velocity)))
+        return np.array(self.force_floats(position, velocity))
+
+    def force_floats(self, position: npt.ArrayLike, velocity: npt.ArrayLike) -> tuple[float, float, float]:
+        """:meth:`force` as three plain floats [N] (for a caller that adds to it)."""
+        return fixture_force(self._packed, self.max_force, _three(position), _three(velocity))
 
 
 def _three(v: npt.ArrayLike) -> FloatArray:

@@ -267,6 +267,10 @@ class PodWorldParams:
 
 
 def _three(v: npt.ArrayLike, what: str, n: int = 3) -> FloatArray:
+    if n == 3 and isinstance(v, tuple) and len(v) == 3:  # the servo target's common case, fast
+        a, b, c = v
+        if type(a) is float and type(b) is float and type(c) is float:
+            return np.array(v)
     try:
         a = np.array(v, dtype=float).reshape(-1)
     except (TypeError, ValueError):

@@ -158,6 +158,11 @@ class World:
         # tool, and we report what the surroundings exert on it.
         self._neg_rot = -self.data.site_xmat[self._site].reshape(3, 3).copy()
         self._site_is_world = bool(np.array_equal(self._neg_rot, -np.eye(3)))
+        self._neg_rot_rows = tuple(tuple(row) for row in self._neg_rot.tolist())
+        # views of MjData's memory, taken once (an attribute access builds a new view each time)
+        self._joint_q = self.data.qpos[self._q]
+        self._joint_v = self.data.qvel[self._v]
+        self._force_sensor = self.data.sensordata[self._f]
         home = self.data.xpos[self._tool] - self.data.qpos[self._q]
         home.flags.writeable = False
         self.home: FloatArray = home
@@ -220,20 +225,23 @@ class World:
 
     def tool_position(self) -> FloatArray:
         """Ground-truth tool centre (3,), world frame [m]: home + joint positions."""
-        p: FloatArray = self.home + self.data.qpos[self._q]
+        p: FloatArray = self.home + self._joint_q
         return p
 
     def tool_velocity(self) -> FloatArray:
         """Ground-truth tool velocity (3,), world frame [m/s]."""
-        v: FloatArray = self.data.qvel[self._v].copy()
+        v: FloatArray = self._joint_v.copy()
         return v
 
     # --- forces ---------------------------------------------------------------------------
     def tool_force_raw(self) -> FloatArray:
         """The force part of :meth:`tool_wrench_raw` (3,) [N], without the torque."""
-        s = self.data.sensordata[self._f]
-        f: FloatArray = np.negative(s) if self._site_is_world else self._neg_rot @ s
-        return f
+        if self._site_is_world:
+            negated: FloatArray = np.negative(self._force_sensor)
+            return negated
+        s0, s1, s2 = self._force_sensor.tolist()  # the rotation in plain floats (every tick)
+        (a, b, c), (d, e, f), (g, h, i) = self._neg_rot_rows
+        return np.array((a * s0 + b * s1 + c * s2, d * s0 + e * s1 + f * s2, g * s0 + h * s1 + i * s2))
 
     def tool_wrench_raw(self) -> tuple[FloatArray, FloatArray]:
         """Force (3,) [N] and torque about the site (3,) [N·m] on the tool, world frame.
