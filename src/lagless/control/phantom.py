@@ -166,6 +166,20 @@ class VirtualRobot:
         self.rejected_targets = 0  # count of non-finite targets held over
         self._force = np.zeros(3)
         self.reset(q0)
+        self._load_kernels()
+
+    def _load_kernels(self) -> None:
+        """Call the sample's kernels once on scratch copies (nothing of the robot changes), so
+        they are compiled or loaded here, not on a paced loop's first tick."""
+        d, k = self.dynamics, self.kinematics
+        near, far = k.reach
+        q, qdot, integral, target = d.q.copy(), d.qdot.copy(), self.pid.integral.copy(), self.q_target.copy()
+        args = (d.constants, d.limits, self.pid.packed, k.l1, k.l2)
+        kernels.robot_step(*args, q, qdot, integral, target, self._force, 0.001, MAX_RATE)
+        home = kernels.tip_position(k.l1, k.l2, k._base, *q.tolist())
+        kernels.robot_track(
+            *args, k._base, near, far, q, qdot, integral, target, self._force, *home, 0.001, MAX_RATE
+        )
 
     def reset(self, q: npt.ArrayLike = (0.0, 0.0, 0.0)) -> None:
         """Put the arm at rest at ``q`` [rad] (clamped into the limits) in equilibrium, and clear

@@ -92,6 +92,8 @@ class HapticDevice:
         self.velocity = np.zeros(3)
         self.force = np.zeros(3)
         self._constants = np.array((*params.workspace, params.damping, params.max_force), dtype=float)
+        # the kernel's first call loads (or compiles) it: here, not on a paced loop's first tick
+        device_step(self._constants, self.position, self.velocity, self.force, self.force, 1.0, 0.001)
 
     def saturate(self, force: np.ndarray) -> np.ndarray:
         """``force`` scaled down to the device's peak force; a non-finite force gives zero."""

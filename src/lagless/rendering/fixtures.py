@@ -103,6 +103,7 @@ class VirtualFixtures:
         self._packed = np.array([(*f.normal, *f.point, f.stiffness, f.damping) for f in self.planes]).reshape(
             len(self.planes), 8
         )
+        fixture_force(self._packed, self.max_force, np.zeros(3), np.zeros(3))  # loaded here, not in a loop
 
     def penetration(self, position: npt.ArrayLike) -> FloatArray:
         """How far ``position`` [m] lies past each fixture's plane [m] (0 on the allowed side)."""
