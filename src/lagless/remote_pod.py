@@ -85,7 +85,8 @@ class PodRemoteSide:
         self.tracker = tracker
         self.state_rate = state_rate
         self.home = np.asarray(home, dtype=float)
-        self._home: tuple[float, float, float] = tuple(self.home.tolist())  # type: ignore[assignment]
+        x, y, z = self.home.tolist()
+        self._home = (x, y, z)  # the same as plain floats, for the per-tick arithmetic
         self.scale = float(position_scale)
         self.poses_sent = 0
         self._newest = -math.inf

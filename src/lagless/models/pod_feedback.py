@@ -96,7 +96,8 @@ class PodFeedback:
         self.switch = switch
         self.display = display
         self.origin = np.asarray(origin, dtype=float)
-        self._origin: tuple[float, float, float] = tuple(self.origin.tolist())  # type: ignore[assignment]
+        x, y, z = self.origin.tolist()
+        self._origin = (x, y, z)  # the same as plain floats, for the per-tick arithmetic
         self.scale = float(scale)
         self.effector_yaw = float(effector_yaw)
         self.pod = pod
