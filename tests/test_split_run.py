@@ -103,3 +103,19 @@ def test_combined_stats_take_each_counter_from_where_it_is_kept():
     receiver.delivered_packets, receiver.latencies = 1, [0.5]
     both = ChannelStats.combined(sender, receiver)
     assert (both.sent_packets, both.lost_random, both.delivered_packets, both.latencies) == (1, 2, 1, [0.5])
+
+
+def test_a_failing_operator_site_raises_its_own_error_not_a_hang():
+    """The robot site, waiting for packets that never come, sees the pipe close and exits;
+    run_split waits for it before the error goes on."""
+    link = SimulatedLink.symmetric(1.0, np.random.default_rng(0))
+    local, remote = Scheduler(), Scheduler()
+    remote.add("idle", "haptics", lambda tick, t: None)
+
+    def breaks(tick: int, t: float) -> None:
+        if tick == 150:
+            raise RuntimeError("the hand broke at tick 150")
+
+    local.add("hand", "haptics", breaks)
+    with pytest.raises(RuntimeError, match="the hand broke at tick 150"):
+        run_split(local, remote, link, 100_000, 100, remote_result=lambda: None)
