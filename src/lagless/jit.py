@@ -1,7 +1,7 @@
 """Compiled per-tick kernels: numba's ``njit`` over plain-float Python functions.
 
 The space trial's 1 kHz tick is a chain of small numeric steps (the virtual robot's
-dynamics, the fixtures, the device, the simulated hand, the remote servo), each a few
+dynamics, the fixtures, the device, the remote servo, the pod's wrench), each a few
 microseconds of interpreted float arithmetic. :func:`kernel` compiles such a function
 with numba (cached on disk beside its module, so a process after the first loads it
 instead of compiling it) and keeps the plain function as ``.py_func``: the tests check
@@ -10,9 +10,10 @@ every compiled kernel against its interpreted self.
 Setting the environment variable ``LAGLESS_JIT=0`` runs every kernel interpreted (slower,
 same results up to rounding): for debugging, or where numba cannot compile.
 
-A kernel takes and returns floats, ints, bools, tuples of them and float64 arrays only; it
-raises nothing (where plain Python would raise on an overflow, a compiled kernel yields an
-inf or a NaN, so callers check the result's finiteness, never catch exceptions).
+A kernel takes and returns floats, ints, bools, tuples of them and float64 arrays only.
+Compiled, it raises nothing: where plain Python raises (``math.cos(inf)``, an overflowing
+power), it yields an inf or a NaN. So callers check a result's finiteness, and catch
+ValueError and OverflowError only for the interpreted case.
 """
 
 from __future__ import annotations
