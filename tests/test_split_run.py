@@ -23,7 +23,7 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-def _trial(split: bool, *overrides: str, seed: int = 0, length: float = 4.0):
+def _trial(split: bool, *overrides: str, seed: int = 0, length: float = 4.0, stop: bool = True):
     scenario = SpaceCatching()
     config = apply_overrides(scenario.default_config(), ["delay=1", f"link.split_sites={split}", *overrides])
     home = _home(config)
@@ -33,9 +33,8 @@ def _trial(split: bool, *overrides: str, seed: int = 0, length: float = 4.0):
     def hand(display, mapping, r):
         return InterceptingOperator(config.arm, display, config.intercept, mapping, rng=r)
 
-    return run_trial(
-        config.setup(), launch, hand, launch.time + length, trial, should_stop=_stopper(config, home)
-    )
+    rule = _stopper(config, home) if stop else None
+    return run_trial(config.setup(), launch, hand, launch.time + length, trial, should_stop=rule)
 
 
 def _same_stats(a: ChannelStats, b: ChannelStats) -> None:
@@ -65,6 +64,15 @@ def test_a_split_trial_ends_on_the_tick_its_stop_rule_says():
     one, split = _trial(False, length=20.0), _trial(True, length=20.0)
     assert one.caught and split.timing.ticks == one.timing.ticks < 20_000
     assert len(split.time) == len(one.time)
+
+
+def test_a_split_trial_without_a_stop_rule_runs_its_last_part_window():
+    """2.537 s: 25 whole windows and a last one of 37 ticks, on both sites."""
+    one, split = _trial(False, length=2.037, stop=False), _trial(True, length=2.037, stop=False)
+    assert split.timing.ticks == one.timing.ticks == 2537
+    for name in one.series:
+        np.testing.assert_array_equal(split.series[name], one.series[name], err_msg=name)
+    _same_stats(split.link.backward.stats, one.link.backward.stats)
 
 
 def test_split_window_needs_a_delay_bounded_below():
