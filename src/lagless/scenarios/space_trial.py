@@ -6,7 +6,9 @@ The remote site (:class:`lagless.remote_pod.PodRemoteSide`) runs the world
 state; the local side (:class:`lagless.local.LocalSide` with
 :class:`lagless.models.pod_feedback.PodFeedback`) estimates, propagates, switches, renders and
 displays; the operator acts on the display (catching) or follows a timed plan (contact).
-They share only the encoded packets of a :class:`lagless.link.SimulatedLink`.
+They share only the encoded packets of a :class:`lagless.link.SimulatedLink`, so the robot
+site may run in a process of its own (:mod:`lagless.split_run`, ``link.split_sites``), with
+the results of one process.
 
 Frames: world (the test-bed's), x right, y into the test-bed, z up; the robot's home is the
 end effector's home. The device maps to the robot as ``robot = home + scale · device``, on
