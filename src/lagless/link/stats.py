@@ -62,22 +62,43 @@ class ChannelStats:
     sent_bytes_by_second: list[int] = field(default_factory=list)
     delivered_bytes_by_second: list[int] = field(default_factory=list)
 
-    RECEIVER_FIELDS: ClassVar[tuple[str, ...]] = (
-        "delivered_packets",
-        "delivered_bytes",
-        "delivered_duplicates",
-        "decode_errors",
-        "latencies",
-        "delivered_bytes_by_second",
+    SENT_FIELDS: ClassVar[tuple[str, ...]] = (
+        "sent_packets",
+        "sent_bytes",
+        "sent_packets_by_second",
+        "sent_bytes_by_second",
     )
-    """The counters kept where packets come out (the others are kept where they go in)."""
+    """The counters kept where packets go in."""
+    IMPAIRMENT_FIELDS: ClassVar[tuple[str, ...]] = (
+        "lost_random",
+        "lost_burst",
+        "lost_outage",
+        "dropped_queue",
+        "duplicated",
+        "reordered",
+    )
+    """The counters kept where the impairments are drawn; the rest are kept where packets
+    come out (delivered, duplicates delivered, decode errors, latencies)."""
 
     @classmethod
-    def combined(cls, sender: ChannelStats, receiver: ChannelStats) -> ChannelStats:
-        """One direction's counters from its sender's copy and its receiver's copy (a split run)."""
-        out = dataclasses.replace(sender)
-        for name in cls.RECEIVER_FIELDS:
-            setattr(out, name, getattr(receiver, name))
+    def combined(
+        cls, sender: ChannelStats, receiver: ChannelStats, *, impaired_by: str = "sender"
+    ) -> ChannelStats:
+        """One direction's counters as a single simulated channel keeps them, from the copies
+        kept at its two ends: what was sent from the sender's, what came out from the
+        receiver's, and the impairments' from the end that drew them (``impaired_by``:
+        "sender", as a simulated channel in a split run; "receiver", as a live link, whose
+        seeded impairments act on arrival)."""
+        if impaired_by not in ("sender", "receiver"):
+            raise ConfigError(f"impaired_by must be 'sender' or 'receiver', got {impaired_by!r}")
+        out = dataclasses.replace(receiver)
+        taken = cls.SENT_FIELDS + (cls.IMPAIRMENT_FIELDS if impaired_by == "sender" else ())
+        for name in taken:
+            setattr(out, name, getattr(sender, name))
+        for f in dataclasses.fields(out):  # its own lists, not the ends'
+            value = getattr(out, f.name)
+            if isinstance(value, list):
+                setattr(out, f.name, list(value))
         return out
 
     def count_sent(self, size: int, t: float) -> None:

@@ -28,7 +28,6 @@ included).
 
 from __future__ import annotations
 
-import dataclasses
 import heapq
 
 import numpy as np
@@ -39,7 +38,7 @@ from lagless.link.keys import SessionKeys
 from lagless.link.pipe import PipeEndpoint
 from lagless.messages import Message, Packet, peek_header
 
-__all__ = ["HOLD_LIMIT", "NETWORK_ALLOWANCE", "LoopEndpoint", "LoopPipe", "freshness_limit", "joined_stats"]
+__all__ = ["HOLD_LIMIT", "NETWORK_ALLOWANCE", "LoopEndpoint", "LoopPipe", "freshness_limit"]
 
 NETWORK_ALLOWANCE = 0.5
 """What :func:`freshness_limit` allows the network itself, beyond the emulated delay [s]."""
@@ -187,15 +186,3 @@ class LoopEndpoint:
     @property
     def stats_in(self) -> ChannelStats:
         return self.pipe.stats_in
-
-
-def joined_stats(sent: ChannelStats, received: ChannelStats) -> ChannelStats:
-    """One direction's statistics as a simulated channel keeps them, from its two ends: the
-    sender's counts of what it sent, the receiving channel's of the rest."""
-    return dataclasses.replace(
-        received,
-        sent_packets=sent.sent_packets,
-        sent_bytes=sent.sent_bytes,
-        sent_packets_by_second=list(sent.sent_packets_by_second),
-        sent_bytes_by_second=list(sent.sent_bytes_by_second),
-    )

@@ -25,7 +25,7 @@ from lagless.clock import ticks_for
 from lagless.link import ChannelConfig, ChannelStats, PacketPipe, SecretBytes
 from lagless.link.zenoh_pipe import ZenohPipe
 from lagless.live.local_process import LocalLoop
-from lagless.live.loop_link import LoopEndpoint, LoopPipe, freshness_limit, joined_stats
+from lagless.live.loop_link import LoopEndpoint, LoopPipe, freshness_limit
 from lagless.live.options import LiveParams, ServeOptions
 from lagless.live.pacing import PacedLoop
 from lagless.live.registry import get_servable
@@ -194,8 +194,8 @@ def run_loopback(
         **remote.metrics(series),
         **entry.joint_metrics(config, series),
         **link_metrics(
-            joined_stats(local_ep.stats_out, remote_ep.stats_in),
-            joined_stats(remote_ep.stats_out, local_ep.stats_in),
+            ChannelStats.combined(local_ep.stats_out, remote_ep.stats_in, impaired_by="receiver"),
+            ChannelStats.combined(remote_ep.stats_out, local_ep.stats_in, impaired_by="receiver"),
             max(timing.sim_time_s, 1e-3),
         ),
     }
