@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from lagless import jit
 from lagless.control import phantom_kernels as pk
 from lagless.control.phantom import VirtualRobot
-from lagless.operators.device import HapticDevice, device_preset, device_step
+from lagless.operators.device import HapticDevice, device_preset, device_step, saturated
 from lagless.rendering.fixtures import catching_fixtures, fixture_force
 from lagless.world.pod_world import cartesian_servo, pod_forces
 
@@ -116,3 +116,8 @@ def test_world_kernels(target, q, v, yaw):
         forces(xfrc, 1, qpos, 3, -0.0005, 0.0008, 0.998, 0.0003, tether, 0.3, -1.2, 0.01)
         outs.append(np.concatenate((ctrl, integral, xfrc.ravel(), tether)))
     same(*outs)
+
+
+@given(three(st.floats(-1e300, 1e300), st.floats(-1e300, 1e300), st.floats(-1e300, 1e300)))
+def test_saturation_kernel(force):
+    same(saturated(3.3, *force), saturated.py_func(3.3, *force))

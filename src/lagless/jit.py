@@ -22,7 +22,10 @@ import os
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
-__all__ = ["ENABLED", "kernel"]
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["ENABLED", "array3", "kernel"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -43,3 +46,11 @@ def kernel(fn: F) -> F:
     import numba  # imported here: ~0.5 s, paid only by a process that compiles kernels
 
     return cast(F, numba.njit(cache=True, nogil=True)(fn))
+
+
+def array3(v: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """``v`` as the float array (3,) a kernel takes: ``v`` itself in the common case (fast)."""
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (3,):
+        return v
+    out: npt.NDArray[np.float64] = np.array(v, dtype=float).reshape(3)
+    return out

@@ -25,9 +25,9 @@ import numpy as np
 import numpy.typing as npt
 
 from lagless.errors import ConfigError
-from lagless.jit import kernel
+from lagless.jit import array3, kernel
 
-__all__ = ["DEVICE_PRESETS", "DeviceParams", "HapticDevice", "device_preset", "device_step"]
+__all__ = ["DEVICE_PRESETS", "DeviceParams", "HapticDevice", "device_preset", "device_step", "saturated"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -97,12 +97,8 @@ class HapticDevice:
 
     def saturate(self, force: np.ndarray) -> np.ndarray:
         """``force`` scaled down to the device's peak force; a non-finite force gives zero."""
-        norm = math.hypot(*force.tolist())
-        if not math.isfinite(norm):
-            return np.zeros(3)
-        if norm > self.params.max_force:
-            return force * (self.params.max_force / norm)
-        return force
+        f0, f1, f2 = array3(force).tolist()
+        return np.array(saturated(self.params.max_force, f0, f1, f2))
 
     def step_inplace(
         self, dt: float, hand_force: np.ndarray, motor_force: np.ndarray, hand_mass: float = 0.0
@@ -115,22 +111,27 @@ class HapticDevice:
         """
         state = device_step(
             self._constants,
-            _f3(self.position),
-            _f3(self.velocity),
-            _f3(hand_force),
-            _f3(motor_force),
+            array3(self.position),
+            array3(self.velocity),
+            array3(hand_force),
+            array3(motor_force),
             self.params.mass + hand_mass,
             dt,
         )
         self.position, self.velocity, self.force = state[0:3], state[3:6], state[6:9]
 
 
-def _f3(v: npt.ArrayLike) -> FloatArray:
-    """``v`` as a float array (3,): itself in the common case (fast)."""
-    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (3,):
-        return v
-    out: FloatArray = np.array(v, dtype=float).reshape(3)
-    return out
+@kernel
+def saturated(peak: float, f0: float, f1: float, f2: float) -> tuple[float, float, float]:
+    """The force (f0, f1, f2) [N] scaled down to magnitude ``peak`` [N] if it is larger, the
+    direction kept; zero if it is not finite."""
+    norm = math.hypot(math.hypot(f0, f1), f2)
+    if not math.isfinite(norm):
+        return 0.0, 0.0, 0.0
+    if norm > peak:
+        scale = peak / norm
+        return f0 * scale, f1 * scale, f2 * scale
+    return f0, f1, f2
 
 
 @kernel
@@ -150,15 +151,7 @@ def device_step(
     wall killed). ``constants``: the workspace's half-extents (3) [m], the damping b [N·s/m]
     and the peak force [N]. Returns (x', v', the motor force applied) as one array (9,)."""
     out = np.empty(9)
-    m0, m1, m2 = motor[0], motor[1], motor[2]
-    norm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-    peak = constants[4]
-    if not math.isfinite(norm):
-        m0 = m1 = m2 = 0.0
-    elif norm > peak:
-        scale = peak / norm
-        m0, m1, m2 = m0 * scale, m1 * scale, m2 * scale
-    out[6], out[7], out[8] = m0, m1, m2
+    out[6], out[7], out[8] = saturated(constants[4], motor[0], motor[1], motor[2])
     gain = dt / mass
     keep = 1.0 - gain * constants[3]
     for axis in range(3):

@@ -34,7 +34,7 @@ import numpy.typing as npt
 
 from lagless.config import check, param
 from lagless.errors import ConfigError
-from lagless.jit import kernel
+from lagless.jit import array3, kernel
 
 __all__ = ["FixtureParams", "FixturePlane", "VirtualFixtures", "catching_fixtures", "fixture_force"]
 
@@ -128,15 +128,7 @@ class VirtualFixtures:
 
     def force_floats(self, position: npt.ArrayLike, velocity: npt.ArrayLike) -> tuple[float, float, float]:
         """:meth:`force` as three plain floats [N] (for a caller that adds to it)."""
-        return fixture_force(self._packed, self.max_force, _three(position), _three(velocity))
-
-
-def _three(v: npt.ArrayLike) -> FloatArray:
-    """``v`` as a float array (3,): itself in the common case (fast)."""
-    if type(v) is np.ndarray and v.shape == (3,) and v.dtype == np.float64:
-        return v
-    out: FloatArray = np.array(v, dtype=float).reshape(3)
-    return out
+        return fixture_force(self._packed, self.max_force, array3(position), array3(velocity))
 
 
 @kernel
