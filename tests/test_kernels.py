@@ -121,3 +121,20 @@ def test_world_kernels(target, q, v, yaw):
 @given(three(st.floats(-1e300, 1e300), st.floats(-1e300, 1e300), st.floats(-1e300, 1e300)))
 def test_saturation_kernel(force):
     same(saturated(3.3, *force), saturated.py_func(3.3, *force))
+
+
+@given(
+    three(st.floats(-1.0, 1.0), st.floats(-0.5, 1.5), st.floats(-0.4, 2.0)),
+    three(coordinate, coordinate, coordinate),
+    st.sampled_from([0.001, 0.002]),
+)
+def test_robot_track_kernel(q, point, dt):
+    outs = []
+    near, far = ROBOT.kinematics.reach
+    for fn in (pk.robot_track, pk.robot_track.py_func):
+        qa, wa, integral, target = np.array(q), np.zeros(3), np.zeros(3), np.array(q)
+        got = fn(
+            C, LIM, G, L1, L2, BASE, near, far, qa, wa, integral, target, np.zeros(3), *point, dt, 1000.0
+        )
+        outs.append(np.concatenate((np.asarray(got, dtype=float), qa, wa, integral, target)))
+    same(*outs)

@@ -107,16 +107,7 @@ class PhantomKinematics:
     def jacobian(self, q: npt.ArrayLike) -> FloatArray:
         """``∂p/∂q`` (3, 3) [m/rad] at ``q`` (3,) [rad]: end-effector velocity = J @ q̇."""
         q1, q2, q3 = vec3(q, "q [rad]")
-        c1, s1 = math.cos(q1), math.sin(q1)
-        r = self.l1 * math.cos(q2) + self.l2 * math.sin(q3)
-        a, b = -self.l1 * math.sin(q2), self.l2 * math.cos(q3)  # ∂r/∂q2, ∂r/∂q3
-        return np.array(
-            (
-                (-r * s1, a * c1, b * c1),
-                (r * c1, a * s1, b * s1),
-                (0.0, self.l1 * math.cos(q2), self.l2 * math.sin(q3)),
-            )
-        )
+        return np.array(kernels.jacobian(self.l1, self.l2, q1, q2, q3)).reshape(3, 3)
 
     def inverse(self, point: npt.ArrayLike, *, clamp: bool = False, q1_ref: float = 0.0) -> FloatArray:
         """Joint angles (3,) [rad] that put the end effector at ``point`` (3,) world [m].
@@ -166,19 +157,21 @@ class VirtualRobot:
         self.rejected_targets = 0  # count of non-finite targets held over
         self._force = np.zeros(3)
         self.reset(q0)
+        d, k = self.dynamics, self.kinematics
+        # the kernels' fixed arguments: the arm's constants and gains, and its reach
+        self._arm = (d.constants, d.limits, self.pid.packed, k.l1, k.l2)
+        self._reach = (k._base, *k.reach)
         self._load_kernels()
 
     def _load_kernels(self) -> None:
         """Call the sample's kernels once on scratch copies (nothing of the robot changes), so
         they are compiled or loaded here, not on a paced loop's first tick."""
-        d, k = self.dynamics, self.kinematics
-        near, far = k.reach
+        d = self.dynamics
         q, qdot, integral, target = d.q.copy(), d.qdot.copy(), self.pid.integral.copy(), self.q_target.copy()
-        args = (d.constants, d.limits, self.pid.packed, k.l1, k.l2)
-        kernels.robot_step(*args, q, qdot, integral, target, self._force, 0.001, MAX_RATE)
-        home = kernels.tip_position(k.l1, k.l2, k._base, *q.tolist())
+        kernels.robot_step(*self._arm, q, qdot, integral, target, self._force, 0.001, MAX_RATE)
+        x, y, z = self.position.tolist()
         kernels.robot_track(
-            *args, k._base, near, far, q, qdot, integral, target, self._force, *home, 0.001, MAX_RATE
+            *self._arm, *self._reach, q, qdot, integral, target, self._force, x, y, z, 0.001, MAX_RATE
         )
 
     def reset(self, q: npt.ArrayLike = (0.0, 0.0, 0.0)) -> None:
@@ -204,18 +197,10 @@ class VirtualRobot:
         False is returned. A wrong shape raises :class:`ConfigError`.
         """
         x, y, z = vec3(position, "position [m]")
-        if not math.isfinite(x + y + z):
-            self.rejected_targets += 1
-            return False
         k = self.kinematics
-        near, far = k.reach
-        reached, q1, q2, q3 = kernels.inverse(
-            k.l1, k.l2, k._base, near, far, x, y, z, float(self.q_target[0]), True
-        )
-        if not reached:  # so large that the offset from the base overflows
-            self.rejected_targets += 1
+        if not kernels.aim(k.l1, k.l2, *self._reach, self.dynamics.limits, self.q_target, x, y, z):
+            self.rejected_targets += 1  # NaN, infinite, or so large that the offset overflows
             return False
-        self.q_target = np.array(kernels.clamp_joints(self.dynamics.limits, q1, q2, q3))
         return True
 
     def apply_contact_force(self, force: npt.ArrayLike) -> None:
@@ -239,16 +224,11 @@ class VirtualRobot:
         (:func:`~lagless.control.phantom_kernels.robot_step`)."""
         if not (0.0 < dt <= 0.01):
             raise ConfigError(f"dt [s] must be in (0, 0.01] (the tick is 0.001 s), got {dt!r}")
-        d, k = self.dynamics, self.kinematics
         try:
             kernels.robot_step(
-                d.constants,
-                d.limits,
-                self.pid.packed,
-                k.l1,
-                k.l2,
-                d.q,
-                d.qdot,
+                *self._arm,
+                self.dynamics.q,
+                self.dynamics.qdot,
                 self.pid.integral,
                 self.q_target,
                 self._force,
@@ -256,7 +236,7 @@ class VirtualRobot:
                 MAX_RATE,
             )
         except (ValueError, OverflowError):  # interpreted (LAGLESS_JIT=0): an overflowing stage
-            d.stop_inplace()
+            self.dynamics.stop_inplace()
 
     def track(self, position: npt.ArrayLike, dt: float = 0.001) -> tuple[FloatArray, FloatArray]:
         """:meth:`set_target` then :meth:`step_inplace` in one compiled call
@@ -265,18 +245,11 @@ class VirtualRobot:
         x, y, z = vec3(position, "position [m]")
         if not (0.0 < dt <= 0.01):
             raise ConfigError(f"dt [s] must be in (0, 0.01] (the tick is 0.001 s), got {dt!r}")
-        d, k = self.dynamics, self.kinematics
-        near, far = k.reach
+        d = self.dynamics
         try:
             out = kernels.robot_track(
-                d.constants,
-                d.limits,
-                self.pid.packed,
-                k.l1,
-                k.l2,
-                k._base,
-                near,
-                far,
+                *self._arm,
+                *self._reach,
                 d.q,
                 d.qdot,
                 self.pid.integral,

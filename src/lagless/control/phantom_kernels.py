@@ -189,18 +189,24 @@ def tip_position(
 
 
 @kernel
+def jacobian(
+    l1: float, l2: float, q1: float, q2: float, q3: float
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """∂p/∂q (3, 3) [m/rad] row by row (9 floats), with r = l1 cos q2 + l2 sin q3 the
+    horizontal reach and ∂r/∂q2 = -l1 sin q2, ∂r/∂q3 = l2 cos q3."""
+    c1, s1 = math.cos(q1), math.sin(q1)
+    r = l1 * math.cos(q2) + l2 * math.sin(q3)
+    a, b = -l1 * math.sin(q2), l2 * math.cos(q3)
+    return (-r * s1, a * c1, b * c1, r * c1, a * s1, b * s1, 0.0, l1 * math.cos(q2), l2 * math.sin(q3))
+
+
+@kernel
 def tip_velocity(
     l1: float, l2: float, q1: float, q2: float, q3: float, w1: float, w2: float, w3: float
 ) -> tuple[float, float, float]:
     """J(q) q̇ (3 floats) world [m/s]."""
-    c1, s1 = math.cos(q1), math.sin(q1)
-    r = l1 * math.cos(q2) + l2 * math.sin(q3)
-    a, b = -l1 * math.sin(q2), l2 * math.cos(q3)  # ∂r/∂q2, ∂r/∂q3
-    return (
-        -r * s1 * w1 + a * c1 * w2 + b * c1 * w3,
-        r * c1 * w1 + a * s1 * w2 + b * s1 * w3,
-        l1 * math.cos(q2) * w2 + l2 * math.sin(q3) * w3,
-    )
+    j00, j01, j02, j10, j11, j12, _, j21, j22 = jacobian(l1, l2, q1, q2, q3)
+    return j00 * w1 + j01 * w2 + j02 * w3, j10 * w1 + j11 * w2 + j12 * w3, j21 * w2 + j22 * w3
 
 
 @kernel
@@ -208,14 +214,8 @@ def joint_torques(
     l1: float, l2: float, q1: float, q2: float, q3: float, fx: float, fy: float, fz: float
 ) -> tuple[float, float, float]:
     """Jᵀ(q) F (3 floats) [N·m] for a force F [N] on the end effector."""
-    c1, s1 = math.cos(q1), math.sin(q1)
-    r = l1 * math.cos(q2) + l2 * math.sin(q3)
-    a, b = -l1 * math.sin(q2), l2 * math.cos(q3)
-    return (
-        -r * s1 * fx + r * c1 * fy,
-        a * c1 * fx + a * s1 * fy + l1 * math.cos(q2) * fz,
-        b * c1 * fx + b * s1 * fy + l2 * math.sin(q3) * fz,
-    )
+    j00, j01, j02, j10, j11, j12, _, j21, j22 = jacobian(l1, l2, q1, q2, q3)
+    return j00 * fx + j10 * fy, j01 * fx + j11 * fy + j21 * fz, j02 * fx + j12 * fy + j22 * fz
 
 
 @kernel
@@ -281,6 +281,30 @@ def robot_step(
 
 
 @kernel
+def aim(
+    l1: float,
+    l2: float,
+    base: FloatArray,
+    near: float,
+    far: float,
+    lim: FloatArray,
+    q_target: FloatArray,
+    px: float,
+    py: float,
+    pz: float,
+) -> bool:
+    """Set ``q_target`` (3,) [rad] in place to the joints that put the end effector at
+    (px, py, pz) world [m]: the inverse kinematics, clamped into the reach and the joint
+    limits. A non-finite point keeps the last target (False)."""
+    if not math.isfinite(px + py + pz):
+        return False
+    taken, q1, q2, q3 = inverse(l1, l2, base, near, far, px, py, pz, q_target[0], True)
+    if taken:
+        q_target[0], q_target[1], q_target[2] = clamp_joints(lim, q1, q2, q3)
+    return taken
+
+
+@kernel
 def robot_track(
     c: FloatArray,
     lim: FloatArray,
@@ -305,11 +329,7 @@ def robot_track(
     clamped into the reach and the joint limits, into ``q_target``; a non-finite point keeps
     the last target), :func:`robot_step`, and the end effector's new position [m] and
     velocity [m/s]. Returns (target taken, position, velocity)."""
-    taken = False
-    if math.isfinite(px + py + pz):
-        taken, q1, q2, q3 = inverse(l1, l2, base, near, far, px, py, pz, q_target[0], True)
-        if taken:
-            q_target[0], q_target[1], q_target[2] = clamp_joints(lim, q1, q2, q3)
+    taken = aim(l1, l2, base, near, far, lim, q_target, px, py, pz)
     robot_step(c, lim, g, l1, l2, q, qdot, integral, q_target, force, dt, max_rate)
     x0, x1, x2 = tip_position(l1, l2, base, q[0], q[1], q[2])
     v0, v1, v2 = tip_velocity(l1, l2, q[0], q[1], q[2], qdot[0], qdot[1], qdot[2])
