@@ -332,9 +332,6 @@ class PodWorld(World):
         self._pre_time = 0.0
         self._pre_qpos = np.zeros(m.nq)
         self._pre_qvel = np.zeros(m.nv)
-        # MjData's arrays, read once: each attribute access builds a new view of the same memory
-        self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
-        self._xfrc = self.data.xfrc_applied
         self._ready = True
         self.reset()
         self._load_kernels()

@@ -160,9 +160,11 @@ class World:
         self._site_is_world = bool(np.array_equal(self._neg_rot, -np.eye(3)))
         self._neg_rot_rows = tuple(tuple(row) for row in self._neg_rot.tolist())
         # views of MjData's memory, taken once (an attribute access builds a new view each time)
-        self._joint_q = self.data.qpos[self._q]
-        self._joint_v = self.data.qvel[self._v]
-        self._force_sensor = self.data.sensordata[self._f]
+        d = self.data
+        self._qpos, self._qvel, self._ctrl, self._xfrc = d.qpos, d.qvel, d.ctrl, d.xfrc_applied
+        self._joint_q = self._qpos[self._q]
+        self._joint_v = self._qvel[self._v]
+        self._force_sensor = d.sensordata[self._f]
         home = self.data.xpos[self._tool] - self.data.qpos[self._q]
         home.flags.writeable = False
         self.home: FloatArray = home
