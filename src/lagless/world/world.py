@@ -261,11 +261,8 @@ class World:
         start of the last step (see the module docstring).
         """
         s = self.data.sensordata
-        if self._site_is_world:
-            return np.negative(s[self._f]), np.negative(s[self._t])
-        f: FloatArray = self._neg_rot @ s[self._f]
-        t: FloatArray = self._neg_rot @ s[self._t]
-        return f, t
+        t: FloatArray = np.negative(s[self._t]) if self._site_is_world else self._neg_rot @ s[self._t]
+        return self.tool_force_raw(), t
 
     def contact_force(self) -> FloatArray:
         """Ground-truth total contact force on the tool (3,), world frame [N].
