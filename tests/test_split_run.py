@@ -15,7 +15,7 @@ from lagless.link import SimulatedLink
 from lagless.link.stats import ChannelStats
 from lagless.operators import InterceptingOperator
 from lagless.scenarios.space import SpaceCatching, _home, _stopper, draw_launch
-from lagless.scenarios.space_trial import run_trial
+from lagless.scenarios.space_trial import OPERATOR_SITE, ROBOT_SITE, run_trial
 from lagless.split_run import SplitRunError, run_split, split_window
 
 pytestmark = pytest.mark.skipif(
@@ -127,3 +127,13 @@ def test_a_failing_operator_site_raises_its_own_error_not_a_hang():
     local.add("hand", "haptics", breaks)
     with pytest.raises(RuntimeError, match="the hand broke at tick 150"):
         run_split(local, remote, link, 100_000, 100, remote_result=lambda: None)
+
+
+def test_the_sites_component_lists_name_every_component_of_a_trial():
+    """The bench groups a trial's costs by OPERATOR_SITE and ROBOT_SITE: they must name every
+    component, each once, on its own site's process."""
+    scenario = SpaceCatching()
+    config = apply_overrides(scenario.default_config(), ["delay=1", "trials=1", "duration=1"])
+    costs = scenario.run(config, seed=0, profile=True).timing.component_cost_s
+    assert set(costs) == set(OPERATOR_SITE) | set(ROBOT_SITE)
+    assert not set(OPERATOR_SITE) & set(ROBOT_SITE)
