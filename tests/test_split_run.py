@@ -131,7 +131,7 @@ def test_a_failing_operator_site_raises_its_own_error_not_a_hang():
 
 def test_the_sites_component_lists_name_every_component_of_a_trial():
     """The bench groups a trial's costs by OPERATOR_SITE and ROBOT_SITE: they must name every
-    component, each once, on its own site's process."""
+    component, each in one of them."""
     scenario = SpaceCatching()
     config = apply_overrides(scenario.default_config(), ["delay=1", "trials=1", "duration=1"])
     costs = scenario.run(config, seed=0, profile=True).timing.component_cost_s
