@@ -137,3 +137,12 @@ def test_the_sites_component_lists_name_every_component_of_a_trial():
     costs = scenario.run(config, seed=0, profile=True).timing.component_cost_s
     assert set(costs) == set(OPERATOR_SITE) | set(ROBOT_SITE)
     assert not set(OPERATOR_SITE) & set(ROBOT_SITE)
+
+
+def test_combined_stats_of_a_live_link_take_the_losses_from_the_receiver():
+    sender, receiver = ChannelStats(), ChannelStats()
+    sender.count_sent(10, 0.5)
+    sender.lost_random, receiver.lost_random = 5, 2  # a live link draws its losses on arrival
+    both = ChannelStats.combined(sender, receiver, impaired_by="receiver")
+    assert (both.sent_packets, both.lost_random) == (1, 2)
+    assert both.sent_packets_by_second is not sender.sent_packets_by_second  # its own lists
