@@ -34,7 +34,7 @@ def port_energy(force: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarra
     dt: sample interval [s]. Rectangle rule: E[k] = dt · sum_{i <= k} F[i]·v[i].
     """
     power = np.einsum("ij,ij->i", force, velocity)
-    return np.cumsum(power) * dt
+    return np.cumsum(power, dtype=np.float64) * dt
 
 
 def energy_generated(energy: np.ndarray) -> float:

@@ -143,7 +143,7 @@ def _synthetic_plane(n: int = 800, noise: float = 0.001, outliers: float = 0.3) 
     u /= np.linalg.norm(u)
     w = np.cross(normal, u)
     s = rng.uniform((-0.02, -0.01), (0.02, 0.01), (n, 2))
-    points = np.array((0.55, -0.02, 0.1)) + s[:, :1] * u + s[:, 1:] * w
+    points = np.array((0.55, -0.02, 0.1), dtype=np.float64) + s[:, :1] * u + s[:, 1:] * w
     points += rng.normal(0.0, noise, (n, 1)) * normal
     bad = rng.random(n) < outliers
     points[bad] += rng.uniform(-0.03, 0.03, (int(bad.sum()), 3))

@@ -187,5 +187,5 @@ class WaveFilter:
 
     def step_inplace(self, x: Signal) -> FloatArray:
         """Filter the next sample ``x``; return the output (the new state)."""
-        self.value = self.value + self.alpha * (np.asarray(x, dtype=float) - self.value)
+        self.value = self.value + self.alpha * (np.asarray(x, dtype=np.float64) - self.value)
         return self.value

@@ -155,7 +155,7 @@ class ContactProperties(NamedTuple):
 
 def _unit(normal: npt.ArrayLike) -> FloatArray | None:
     """``normal`` scaled to unit length, or None if it is not 3 finite numbers of nonzero length."""
-    n = np.asarray(normal, dtype=float)
+    n = np.asarray(normal, dtype=np.float64)
     if n.shape != (3,):
         raise ConfigError(f"normal must have shape (3,), got {n.shape}")
     length = math.hypot(*n.tolist())  # no overflow warning for huge components

@@ -151,7 +151,7 @@ class CloudFeedback:
         self.model = CloudModel(deterministic=deterministic, tree_builder=self._builder)
         self.proxy = CloudProxy(self.model, proxy)
         self.blend = ParameterBlend(blend_period, k0=proxy.stiffness, mu0=proxy.friction)
-        self.origin = np.asarray(origin, dtype=float)
+        self.origin = np.asarray(origin, dtype=np.float64)
         self.scale = float(scale)
         self._decoder = DepthStreamDecoder()
         self._pending: list[tuple[float, float]] = []  # received (k, µ), applied at the next tick
@@ -224,7 +224,7 @@ class CloudFeedback:
 
     def hip(self, position: np.ndarray) -> np.ndarray:
         """The haptic interaction point [m], world frame, of a device position [m]."""
-        return self.origin + self.scale * np.asarray(position, dtype=float)
+        return self.origin + self.scale * np.asarray(position, dtype=np.float64)
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         for k, mu in self._pending:

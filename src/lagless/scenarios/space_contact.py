@@ -123,7 +123,7 @@ def _start(config: ContactConfig, home: np.ndarray) -> tuple[Launch, np.ndarray,
     if config.case == "push":
         centre = home[:2] + normal * (config.gap + half)
         return (
-            Launch((*centre.tolist(), face_on), (0.0, 0.0, 0.0), config.start_time),
+            Launch((float(centre[0]), float(centre[1]), face_on), (0.0, 0.0, 0.0), config.start_time),
             normal,
             config.start_time,
         )
@@ -131,7 +131,7 @@ def _start(config: ContactConfig, home: np.ndarray) -> tuple[Launch, np.ndarray,
         centre = home[:2] + normal * (config.approach_gap + half)
         v = -config.approach_speed * normal
         arrival = config.launch_time + config.approach_gap / config.approach_speed
-        launch = Launch((*centre.tolist(), face_on), (float(v[0]), float(v[1]), 0.0), config.launch_time)
+        launch = Launch((float(centre[0]), float(centre[1]), face_on), (float(v[0]), float(v[1]), 0.0), config.launch_time)
         return launch, normal, arrival + config.stop_time
     # side_push: the pod on the side of the pad's face along -along (its -x side when it faces
     # +y), level with the pad's body (half its depth behind the face)
@@ -139,7 +139,7 @@ def _start(config: ContactConfig, home: np.ndarray) -> tuple[Launch, np.ndarray,
     centre = home[:2] + along * (pad_half_width + config.gap + half) - normal * pad_half_depth
     direction = along
     return (
-        Launch((*centre.tolist(), face_on), (0.0, 0.0, 0.0), config.start_time),
+        Launch((float(centre[0]), float(centre[1]), face_on), (0.0, 0.0, 0.0), config.start_time),
         direction,
         config.start_time,
     )

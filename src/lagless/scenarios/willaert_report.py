@@ -27,7 +27,7 @@ _MIN_RUN_S = 0.05  # a source must supply n this long to count in the sequence [
 
 def _wrap(degrees: np.ndarray) -> np.ndarray:
     """Angles folded into [-180, 180) [°]."""
-    return (degrees + 180.0) % 360.0 - 180.0
+    return (np.asarray(degrees, dtype=np.float64) + 180.0) % 360.0 - 180.0
 
 
 def _angle_error_rms(estimate: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> float | None:

@@ -103,4 +103,4 @@ class StereoCameraModel:
 
     def disparity_of_depth(self, depth: np.ndarray) -> np.ndarray:
         """Disparity [px] of points at ``depth`` [m] along the optical axis."""
-        return self.fx * self.baseline / np.asarray(depth, dtype=float)
+        return self.fx * self.baseline / np.asarray(depth, dtype=np.float64)

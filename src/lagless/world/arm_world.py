@@ -261,7 +261,7 @@ class ArmWorld:
         c, s = math.cos(angle), math.sin(angle)
         fx, fy = -float(self._into[0]), -float(self._into[1])
         k = self.surface_radius + offset
-        return self.surface_center + k * np.array((c * fx - s * fy, s * fx + c * fy))
+        return self.surface_center + k * np.array((c * fx - s * fy, s * fx + c * fy), dtype=np.float64)
 
     def surface_distance(self, point: npt.ArrayLike) -> float:
         """Distance of ``point`` (x, y[, z]) world [m] from the surface [m]; negative inside."""
