@@ -131,7 +131,8 @@ def _start(config: ContactConfig, home: np.ndarray) -> tuple[Launch, np.ndarray,
         centre = home[:2] + normal * (config.approach_gap + half)
         v = -config.approach_speed * normal
         arrival = config.launch_time + config.approach_gap / config.approach_speed
-        launch = Launch((float(centre[0]), float(centre[1]), face_on), (float(v[0]), float(v[1]), 0.0), config.launch_time)
+        start = (float(centre[0]), float(centre[1]), face_on)
+        launch = Launch(start, (float(v[0]), float(v[1]), 0.0), config.launch_time)
         return launch, normal, arrival + config.stop_time
     # side_push: the pod on the side of the pad's face along -along (its -x side when it faces
     # +y), level with the pad's body (half its depth behind the face)
