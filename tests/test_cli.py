@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,18 +10,13 @@ from pathlib import Path
 import pytest
 
 from lagless.cli import main
-from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS
+from lagless.config import describe
+from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, scenarios
 from lagless.scenarios.direct import DirectScenario
 
 SHORT = ["--duration", "0.3"]
 REQUIRED_METRICS = set(STANDARD_METRICS)
 FORCE_METRICS = ("max_operator_force_N", "force_error_rms_N")
-
-
-@pytest.fixture(autouse=True)
-def wide_console(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Rich sizes its tables to COLUMNS; wide enough that no parameter name wraps."""
-    monkeypatch.setenv("COLUMNS", "200")
 
 
 @pytest.fixture
@@ -57,11 +51,12 @@ def assert_one_error_line(err: str) -> None:
 
 
 def table_rows(text: str) -> dict[str, list[str]]:
-    """The rows of a rich table, by their first cell."""
+    """The rows of a table printed into a pipe (TAB-separated lines), by their first cell."""
     rows = {}
     for line in text.splitlines():
-        cells = [c.strip() for c in line.split("│")[1:-1]]
-        if cells and cells[0]:
+        assert not set(line) & set("│┃─━┏┡└"), line  # no box drawing outside a terminal
+        if not line.startswith("# "):
+            cells = line.split("\t")
             rows[cells[0]] = cells
     return rows
 
@@ -76,6 +71,42 @@ def test_list_shows_direct(capsys: pytest.CaptureFixture[str]) -> None:
     assert "direct" in rows
     assert "teleoperation" in rows["direct"][1]
     assert captured.err == ""
+
+
+def test_list_in_a_pipe_is_one_name_tab_description_line_per_scenario(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert invoke(["list"]) == 0
+    expected = [f"{name}\t{s.description}" for name, s in scenarios().items()]
+    assert capsys.readouterr().out.splitlines() == expected  # no title, header or wrapping
+
+
+def test_list_json_gives_the_same_as_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert invoke(["list", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert listed == [{"name": name, "description": s.description} for name, s in scenarios().items()]
+
+
+def test_params_json_gives_every_parameter(capsys: pytest.CaptureFixture[str]) -> None:
+    assert invoke(["params", "direct", "--json"]) == 0
+    listed = {row["name"]: row for row in json.loads(capsys.readouterr().out)}
+    assert listed["delay"] == {
+        "name": "delay",
+        "default": 0.0,
+        "unit": "s",
+        "valid": "0 .. 10",
+        "meaning": "round-trip delay, split equally between the directions",
+    }
+    assert listed["device"]["default"] == "omega6"
+    assert listed.keys() == {info.name for info in describe(DirectScenario().default_config())}
+
+
+def test_params_in_a_pipe_has_its_title_and_header(capsys: pytest.CaptureFixture[str]) -> None:
+    assert invoke(["params", "direct"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "# parameters of direct (set with --set NAME=VALUE)"
+    assert lines[1] == "name\tdefault\tunit\tvalid\tmeaning"
+    assert all(len(line.split("\t")) == 5 for line in lines[1:])
 
 
 def test_params_lists_names_defaults_and_units(capsys: pytest.CaptureFixture[str]) -> None:
@@ -234,13 +265,11 @@ def test_negative_seed_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def run_process(*args: str) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "COLUMNS": "200"}
     return subprocess.run(
         [sys.executable, "-m", "lagless.cli", *args],
         capture_output=True,
         text=True,
         timeout=120,
-        env=env,
         check=False,
     )
 

@@ -5,7 +5,6 @@ refusals of bad options. Every process is bounded in time; the tests skip withou
 from __future__ import annotations
 
 import json
-import os
 import signal
 import socket
 import subprocess
@@ -74,7 +73,6 @@ class Served:
                 [sys.executable, "-m", "lagless.cli", "serve", side, scenario, *args],
                 stdout=out,
                 stderr=err,
-                env={**os.environ, "COLUMNS": "200"},
             )
 
     @property

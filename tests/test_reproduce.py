@@ -220,7 +220,6 @@ def test_the_cli_prints_where_the_summary_and_figures_are(
 ) -> None:
     short = functools.partial(reproduce.reproduce_willaert, overrides=["duration=0.5"])
     monkeypatch.setitem(PAPERS, "willaert", PaperReproduction(short, WILLAERT_FIGURES))
-    monkeypatch.setenv("COLUMNS", "400")
     assert invoke(["reproduce", "willaert", "--out", str(tmp_path), "--seed", "1"]) == 0
     out = capsys.readouterr().out
     assert f"summary: {tmp_path / 'summary.md'}" in out

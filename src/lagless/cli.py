@@ -1,7 +1,8 @@
 """The ``lagless`` command line: list, params, run, demo, bench, reproduce.
 
 Every error from bad input ends the program with exit status 2 and one line on stderr,
-``lagless: error: ...``, and no traceback.
+``lagless: error: ...``, and no traceback. On a terminal tables are boxed; into a pipe or
+a file they are plain TAB-separated lines (:mod:`lagless.tables`), and no line is wrapped.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from lagless.errors import ConfigError, LaglessError
 from lagless.progress import progress_bar
 from lagless.results import RunResult, check_writable, jsonable
 from lagless.scenarios import get_scenario, scenarios
+from lagless.tables import print_table
 
 __all__ = ["main"]
 
@@ -70,10 +72,12 @@ def _build_parser() -> _Parser:
     parser = _Parser(prog="lagless", description="Model-mediated teleoperation under delay.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    sub.add_parser("list", help="list the scenarios")
+    ls = sub.add_parser("list", help="list the scenarios")
+    ls.add_argument("--json", action="store_true", help="print them as JSON on stdout")
 
     p = sub.add_parser("params", help="list a scenario's parameters, defaults and units")
     p.add_argument("scenario")
+    p.add_argument("--json", action="store_true", help="print them as JSON on stdout")
 
     r = sub.add_parser("run", help="run a scenario")
     r.add_argument("scenario")
@@ -118,6 +122,13 @@ def _build_parser() -> _Parser:
     return parser
 
 
+def _console(*, stderr: bool = False) -> Console:
+    """A console on stdout or stderr; off a terminal it wraps no line (a script reads whole lines)."""
+    console = Console(stderr=stderr)
+    console.soft_wrap = not console.is_terminal
+    return console
+
+
 def _configure(args: argparse.Namespace) -> tuple[Any, Any]:
     scenario = get_scenario(args.scenario)
     overrides = list(args.set)
@@ -140,21 +151,34 @@ def _metrics_table(result: RunResult) -> Table:
     return table
 
 
-def _cmd_list(console: Console) -> None:
+def _cmd_list(console: Console, as_json: bool) -> None:
+    found = scenarios()
+    if as_json:
+        rows = [{"name": name, "description": s.description} for name, s in found.items()]
+        print(json.dumps(rows, indent=2))
+        return
     table = Table(title="scenarios")
     table.add_column("name")
     table.add_column("description")
-    for name, scenario in scenarios().items():
+    for name, scenario in found.items():
         table.add_row(name, scenario.description)
-    console.print(table)
+    print_table(console, table, bare=True)
 
 
-def _cmd_params(console: Console, name: str) -> None:
+def _cmd_params(console: Console, name: str, as_json: bool) -> None:
     scenario = get_scenario(name)
+    infos = describe(scenario.default_config())
+    if as_json:
+        rows = [
+            dict(name=i.name, default=jsonable(i.default), unit=i.unit, valid=i.valid, meaning=i.help)
+            for i in infos
+        ]
+        print(json.dumps(rows, indent=2))
+        return
     table = Table(title=f"parameters of {name} (set with --set NAME=VALUE)")
     for column in ("name", "default", "unit", "valid", "meaning"):
         table.add_column(column)
-    for info in describe(scenario.default_config()):
+    for info in infos:
         table.add_row(
             info.name,
             f"{info.default:g}" if isinstance(info.default, float) else str(info.default),
@@ -162,7 +186,7 @@ def _cmd_params(console: Console, name: str) -> None:
             info.valid,
             info.help,
         )
-    console.print(table)
+    print_table(console, table)
 
 
 def _cmd_run(console: Console, args: argparse.Namespace) -> None:
@@ -174,12 +198,12 @@ def _cmd_run(console: Console, args: argparse.Namespace) -> None:
     if args.out is not None:
         paths = result.save(args.out)
         # With --json, stdout carries only the JSON.
-        notes = Console(stderr=True) if args.json else console
+        notes = _console(stderr=True) if args.json else console
         notes.print(f"wrote {', '.join(str(p) for p in paths.values())}", highlight=False)
     if args.json:
         print(json.dumps(jsonable(result.metrics), indent=2))
     else:
-        console.print(_metrics_table(result))
+        print_table(console, _metrics_table(result))
 
 
 def _cmd_demo(console: Console, out: Path) -> None:
@@ -236,12 +260,12 @@ def _cmd_merge(console: Console, folders: list[Path], out: Path | None, as_json:
     check_writable(out)
     result = merge_sides(folders[0], folders[1])
     paths = result.save(out)
-    notes = Console(stderr=True) if as_json else console
+    notes = _console(stderr=True) if as_json else console
     notes.print(f"wrote {', '.join(str(p) for p in paths.values())}", highlight=False)
     if as_json:
         print(json.dumps(jsonable(result.metrics), indent=2))
     else:
-        console.print(_metrics_table(result))
+        print_table(console, _metrics_table(result))
 
 
 def _cmd_reproduce(console: Console, paper: str, out: Path | None, seed: int) -> None:
@@ -260,12 +284,12 @@ def _cmd_reproduce(console: Console, paper: str, out: Path | None, seed: int) ->
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     args = _build_parser().parse_args(argv)
-    console = Console()
+    console = _console()
     try:
         if args.command == "list":
-            _cmd_list(console)
+            _cmd_list(console, args.json)
         elif args.command == "params":
-            _cmd_params(console, args.scenario)
+            _cmd_params(console, args.scenario, args.json)
         elif args.command == "run":
             _cmd_run(console, args)
         elif args.command == "demo":

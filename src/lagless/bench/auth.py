@@ -21,6 +21,7 @@ from lagless.errors import ConfigError
 from lagless.link import SimulatedLink
 from lagless.link.auth import TAG_SIZE, AuthenticatedEndpoint, PacketOpener, PacketSealer, derive_session_keys
 from lagless.messages import OperatorCommand, encode
+from lagless.tables import print_table
 
 __all__ = ["auth_rows", "print_auth"]
 
@@ -108,4 +109,4 @@ def print_auth(console: Console, rows: dict[str, Any]) -> None:
     for key, label in labels.items():
         row = rows[key]
         table.add_row(label, f"{row['p50_us']:.2f}", f"{row['p99_us']:.2f}")
-    console.print(table)
+    print_table(console, table)

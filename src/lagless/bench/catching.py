@@ -21,6 +21,7 @@ from lagless.bench.timing import real_time_factor
 from lagless.config import apply_overrides
 from lagless.scenarios import get_scenario
 from lagless.scenarios.space_trial import OPERATOR_SITE, ROBOT_SITE
+from lagless.tables import print_table
 
 __all__ = ["catching_runs", "print_catching"]
 
@@ -99,4 +100,4 @@ def print_catching(console: Console, result: dict[str, Any]) -> None:
         "",
         "",
     )
-    console.print(table)
+    print_table(console, table)

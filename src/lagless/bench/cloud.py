@@ -23,6 +23,7 @@ from rich.table import Table
 from lagless.bench.timing import percentiles, time_each
 from lagless.models import CloudModel
 from lagless.rendering import CloudProxy, CloudProxyParams, CloudRenderState, ContactState, render_reference
+from lagless.tables import print_table
 
 __all__ = ["CLOUD_HEIGHT", "CLOUD_WIDTH", "SLIDE_DEPTH", "SLIDE_SPEED", "cloud_rendering", "print_cloud"]
 
@@ -191,4 +192,4 @@ def print_cloud(console: Console, result: dict[str, Any]) -> None:
         "",
         "",
     )
-    console.print(table)
+    print_table(console, table)

@@ -34,6 +34,7 @@ from lagless.bench.timing import percentiles, time_each
 from lagless.codecs import DepthStreamDecoder, DepthStreamEncoder, available, decode, default_codec, encode
 from lagless.codecs.frames import paper_frames, real_frames, redwood_sequence, to_paper_map
 from lagless.datasets import MissingData
+from lagless.tables import print_table
 
 __all__ = ["SEQUENCE_LENGTH", "depth_codecs", "looped", "print_codecs", "synthetic_frames"]
 
@@ -222,4 +223,4 @@ def print_codecs(console: Console, result: dict[str, Any]) -> None:
         table.add_section()
     for target in result["targets"].values():
         table.add_row(f"target: {target['text']}", "", "", "", "", "yes" if target["met"] else "no", "")
-    console.print(table)
+    print_table(console, table)

@@ -38,6 +38,7 @@ from rich.console import Console
 from rich.table import Table
 
 from lagless.bench.timing import percentiles
+from lagless.tables import print_table
 
 __all__ = ["live_rows", "print_live", "transport_latency"]
 
@@ -210,4 +211,4 @@ def print_live(console: Console, rows: dict[str, Any]) -> None:
         "",
         "",
     )
-    console.print(table)
+    print_table(console, table)

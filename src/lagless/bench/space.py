@@ -30,6 +30,7 @@ from lagless.models.propagation import (
     delay_steps,
     propagate_reference,
 )
+from lagless.tables import print_table
 
 __all__ = ["SPACE_DELAYS", "VISION_RATE", "print_space", "propagation_rows"]
 
@@ -200,4 +201,4 @@ def print_space(console: Console, rows: dict[str, Any]) -> None:
             "",
             "",
         )
-    console.print(table)
+    print_table(console, table)

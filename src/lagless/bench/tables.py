@@ -8,6 +8,7 @@ from rich.console import Console
 from rich.table import Table
 
 from lagless.bench.planar import PLANAR, PRESS, SLIDE_SPEED
+from lagless.tables import print_table
 
 __all__ = ["print_direct", "print_planar"]
 
@@ -31,7 +32,7 @@ def print_direct(console: Console, results: dict[str, Any], duration: float, rep
         table.add_row(name, f"{row['p50_us']:.2f}", f"{row['p99_us']:.2f}", str(row["bytes"]))
     link = results["link_send_receive"]
     table.add_row("link send + receive (1 packet)", f"{link['p50_us']:.2f}", f"{link['p99_us']:.2f}", "")
-    console.print(table)
+    print_table(console, table)
 
 
 def print_planar(console: Console, planar: dict[str, Any]) -> None:
@@ -85,4 +86,4 @@ def print_planar(console: Console, planar: dict[str, Any]) -> None:
     table.add_row(f"{PLANAR} per call, profiled:", "", "", "", "")
     for name, row in components.items():
         timed(f"  {name}" + (f" ({row['calls']} calls)" if row["calls"] != ticks else ""), row)
-    console.print(table)
+    print_table(console, table)

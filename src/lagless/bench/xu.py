@@ -11,6 +11,7 @@ from rich.table import Table
 from lagless.bench.timing import real_time_factor
 from lagless.config import apply_overrides
 from lagless.scenarios import get_scenario
+from lagless.tables import print_table
 
 __all__ = ["print_xu", "xu_runs"]
 
@@ -52,4 +53,4 @@ def print_xu(console: Console, result: dict[str, Any]) -> None:
         f"≥ {_TARGET:g}",
         "yes" if result["target"]["met"] else "no",
     )
-    console.print(table)
+    print_table(console, table)
