@@ -3,17 +3,22 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 LOCK := requirements.lock
+LOCKED := $(VENV)/.locked
 STAMP := $(VENV)/.installed
 
 .PHONY: demo test check-lock lint bench lock clean
 
-# The environment: exactly the lock's versions, every file checked against its hash, then
-# lagless itself with no dependency resolved and the locked build backend (no isolated
-# build environment, which would fetch the newest setuptools). A new lock builds it anew.
-$(STAMP): $(LOCK) pyproject.toml
+# The environment: exactly the lock's versions, every file checked against its hash. A new
+# lock builds it anew.
+$(LOCKED): $(LOCK)
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --require-hashes -r $(LOCK)
+	touch $(LOCKED)
+
+# Then lagless itself, with no dependency resolved and the locked build backend (no
+# isolated build environment, which would fetch the newest setuptools).
+$(STAMP): $(LOCKED) pyproject.toml
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 

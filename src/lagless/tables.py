@@ -15,6 +15,7 @@ row (``lagless list``). A TAB or a line break inside a cell becomes a space.
 from __future__ import annotations
 
 from rich.console import Console, RenderableType
+from rich.segment import Segment, Segments
 from rich.table import Table
 from rich.text import Text
 
@@ -47,5 +48,7 @@ def print_table(console: Console, table: Table, *, bare: bool = False) -> None:
     if console.is_terminal:
         console.print(table)
         return
-    console.file.write("".join(f"{line}\n" for line in plain_lines(table, bare=bare)))
-    console.file.flush()
+    # Segments as they are: no markup, tab expansion, wrapping or cropping (and a recording
+    # console records them).
+    lines = Segments(Segment(f"{line}\n") for line in plain_lines(table, bare=bare))
+    console.print(lines, end="", crop=False, soft_wrap=True)
