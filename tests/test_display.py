@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 
 from lagless.clock import TICK, rate
 from lagless.errors import ConfigError, RateError
-from lagless.estimation.pod_state import PodStateEstimate
-from lagless.models.pod import PodParams
-from lagless.operators import DISPLAY_MODES, Display, DisplayMode, PodView, display_mode
+from lagless.systems.space.display import DISPLAY_MODES, Display, DisplayMode, PodView, display_mode
+from lagless.systems.space.pod import PodParams
+from lagless.systems.space.pod_state import PodStateEstimate
 
 PERIOD = rate("display").period  # 17 ticks
 

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from lagless.clock import NAMED_RATES, TICK
 from lagless.errors import ConfigError
-from lagless.sensors.fiducial import FiducialParams, FiducialReading, FiducialTracker, wrap_angle
+from lagless.systems.space.fiducial import FiducialParams, FiducialReading, FiducialTracker, wrap_angle
 
 POSE = (0.4, -0.25, 0.7)
 

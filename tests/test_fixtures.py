@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from lagless.clock import TICK
 from lagless.errors import ConfigError
 from lagless.operators import HapticDevice, device_preset
-from lagless.rendering import FixtureParams, FixturePlane, VirtualFixtures, catching_fixtures
+from lagless.systems.space.fixtures import FixtureParams, FixturePlane, VirtualFixtures, catching_fixtures
 
 coord = st.floats(-0.5, 0.5)
 vec = st.tuples(coord, coord, coord)

@@ -22,20 +22,16 @@ from hypothesis import strategies as st
 
 from lagless.clock import TICK
 from lagless.errors import ConfigError
-from lagless.operators import (
+from lagless.operators import HapticDevice, OperatorParams, device_preset
+from lagless.scenarios.loop import Hand
+from lagless.systems.space.display import Display, PodView, Scene
+from lagless.systems.space.fixtures import catching_fixtures
+from lagless.systems.space.interceptor import (
     DeviceMapping,
-    Display,
-    HapticDevice,
     InterceptingOperator,
     InterceptParams,
-    OperatorParams,
-    PodView,
-    Scene,
-    device_preset,
     predict_interception,
 )
-from lagless.rendering import catching_fixtures
-from lagless.scenarios.loop import Hand
 
 ARM = OperatorParams()
 DEFAULT = InterceptParams()

@@ -12,11 +12,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from lagless import jit
-from lagless.control import phantom_kernels as pk
-from lagless.control.phantom import VirtualRobot
 from lagless.operators.device import HapticDevice, device_preset, device_step, saturated
-from lagless.rendering.fixtures import catching_fixtures, fixture_force
-from lagless.world.pod_world import cartesian_servo, pod_forces
+from lagless.systems.space.fixtures import catching_fixtures, fixture_force
+from lagless.systems.space.phantom import kernels as pk
+from lagless.systems.space.phantom.robot import VirtualRobot
+from lagless.systems.space.world import cartesian_servo, pod_forces
 
 pytestmark = pytest.mark.skipif(not jit.ENABLED, reason="kernels run interpreted (LAGLESS_JIT=0)")
 

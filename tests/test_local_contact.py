@@ -1,4 +1,4 @@
-"""The local environment model with contact mechanics (lagless.models.local_contact)."""
+"""The local environment model with contact mechanics (lagless.systems.space.local_contact)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagless.models.local_contact import ContactLaw, LocalContactModel, PodShape
-from lagless.models.pod import PodParams
+from lagless.systems.space.local_contact import ContactLaw, LocalContactModel, PodShape
+from lagless.systems.space.pod import PodParams
 
 DT = 0.002
 FAR = np.array((1.0, 1.0, 0.05))  # the end effector out of reach

@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagless.control.phantom import (
+from lagless.errors import ConfigError
+from lagless.systems.space.phantom.robot import (
     PhantomDynamics,
     PhantomJointPID,
     PhantomKinematics,
@@ -16,7 +17,6 @@ from lagless.control.phantom import (
     PhantomPIDGains,
     VirtualRobot,
 )
-from lagless.errors import ConfigError
 
 P = PhantomParams()
 KIN = PhantomKinematics.from_params(P)

@@ -1,4 +1,4 @@
-"""The space paper's local environment model (lagless.models.pod_feedback): the propagated
+"""The space paper's local environment model (lagless.systems.space.pod_feedback): the propagated
 pod in free space, the local model on contact (no jump), the contact force to the device."""
 
 from __future__ import annotations
@@ -7,16 +7,16 @@ import numpy as np
 import pytest
 
 from lagless.clock import TICK
-from lagless.control.phantom import VirtualRobot
-from lagless.estimation.pod_state import ButterworthVelocity
 from lagless.messages import Packet
-from lagless.models.local_contact import ContactLaw, LocalContactModel, PodShape
-from lagless.models.pod import PodParams
-from lagless.models.pod_feedback import PodFeedback
-from lagless.models.propagation import PodPropagator
-from lagless.models.switching import ActiveModel, ModelSwitch
-from lagless.operators.display import Display
-from lagless.remote_pod import PodPose
+from lagless.systems.space.display import Display
+from lagless.systems.space.local_contact import ContactLaw, LocalContactModel, PodShape
+from lagless.systems.space.phantom.robot import VirtualRobot
+from lagless.systems.space.pod import PodParams
+from lagless.systems.space.pod_feedback import PodFeedback
+from lagless.systems.space.pod_state import ButterworthVelocity
+from lagless.systems.space.propagation import PodPropagator
+from lagless.systems.space.remote import PodPose
+from lagless.systems.space.switching import ActiveModel, ModelSwitch
 
 DELAY = 0.5  # round trip [s]
 

@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 
 from lagless.config import describe
 from lagless.errors import ConfigError
-from lagless.models.integrators import bogacki_shampine_fsal, bogacki_shampine_step, ralston_step
-from lagless.models.pod import PodParams, pod_dynamics
+from lagless.systems.space.integrators import bogacki_shampine_fsal, bogacki_shampine_step, ralston_step
+from lagless.systems.space.pod import PodParams, pod_dynamics
 
 PHYSICAL = PodParams()
 PRINTED = PodParams(convention="printed")

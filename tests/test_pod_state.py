@@ -17,7 +17,9 @@ from scipy.integrate import solve_ivp
 
 from lagless.clock import TICK
 from lagless.errors import ConfigError
-from lagless.estimation.pod_state import (
+from lagless.systems.space.fiducial import FiducialParams, FiducialReading, FiducialTracker, wrap_angle
+from lagless.systems.space.pod import PodParams, free_pod_dynamics, pod_dynamics
+from lagless.systems.space.pod_state import (
     ButterworthParams,
     ButterworthVelocity,
     PodStateEstimate,
@@ -30,8 +32,6 @@ from lagless.estimation.pod_state import (
     compare_estimators,
     model_state,
 )
-from lagless.models.pod import PodParams, free_pod_dynamics, pod_dynamics
-from lagless.sensors.fiducial import FiducialParams, FiducialReading, FiducialTracker, wrap_angle
 
 POD = PodParams()  # m = 1.3 kg, I_zz = 0.0026 kg·m², a = (-0.035, 0.06) cm/s²
 NOMINAL_DT = 33 * TICK

@@ -1,4 +1,4 @@
-"""Tests of the air-bearing pod test-bed (lagless.world.pod_world): the pod's inertia, its free
+"""Tests of the air-bearing pod test-bed (lagless.systems.space.world): the pod's inertia, its free
 flight under the floor tilt and the disturbances, the robot's servo, the gripper's catch and
 hits, the foam pad's push, and determinism by seed."""
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from lagless.errors import ConfigError
-from lagless.world.pod_world import PAPER_TILT_ACCEL, PodWorld, PodWorldParams, build_pod_world
+from lagless.systems.space.world import PAPER_TILT_ACCEL, PodWorld, PodWorldParams, build_pod_world
 
 QUIET = {"tether_force_std": 0.0, "drag": 0.0, "angular_drag": 0.0}  # no unmodelled disturbances
 FREE = {**QUIET, "tilt_accel_x": 0.0, "tilt_accel_y": 0.0}  # and a level floor

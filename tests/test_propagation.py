@@ -6,9 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lagless.errors import ConfigError
-from lagless.models.integrators import ralston_step
-from lagless.models.pod import PodParams, pod_dynamics
-from lagless.models.propagation import (
+from lagless.systems.space.integrators import ralston_step
+from lagless.systems.space.pod import PodParams, pod_dynamics
+from lagless.systems.space.propagation import (
     CONTROL_STEP,
     PaperLoopPropagator,
     PodMeasurement,

@@ -1,4 +1,4 @@
-"""The pod test-bed's remote side (lagless.remote_pod): commands drive the robot, the tracker's
+"""The pod test-bed's remote side (lagless.systems.space.remote): commands drive the robot, the tracker's
 poses and the robot state go back as messages, and a pose survives the codec."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from lagless.clock import Rate
 from lagless.errors import DecodeError
 from lagless.link import ChannelConfig, SimulatedLink
 from lagless.messages import OperatorCommand, RobotState, decode, encode
-from lagless.remote_pod import PodPose, PodRemoteSide
-from lagless.sensors.fiducial import FiducialParams, FiducialTracker
-from lagless.world.pod_world import build_pod_world
+from lagless.systems.space.fiducial import FiducialParams, FiducialTracker
+from lagless.systems.space.remote import PodPose, PodRemoteSide
+from lagless.systems.space.world import build_pod_world
 
 
 def test_a_pose_survives_the_codec_and_garbage_is_refused() -> None:

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from lagless.config import apply_overrides
-from lagless.operators import InterceptingOperator
 from lagless.scenarios import get_scenario
-from lagless.scenarios.space import SpaceCatching, _home, draw_launch
-from lagless.scenarios.space_report import prediction_errors
-from lagless.scenarios.space_trial import make_estimator, pod_params, replay_predictions, run_trial
+from lagless.systems.space.catching import SpaceCatching, _home, draw_launch
+from lagless.systems.space.interceptor import InterceptingOperator
+from lagless.systems.space.report import prediction_errors
+from lagless.systems.space.trial import make_estimator, pod_params, replay_predictions, run_trial
 
 
 def _catching(*overrides: str, seed: int = 1):

@@ -13,10 +13,10 @@ from lagless.clock import Scheduler
 from lagless.config import apply_overrides
 from lagless.link import SimulatedLink
 from lagless.link.stats import ChannelStats
-from lagless.operators import InterceptingOperator
-from lagless.scenarios.space import SpaceCatching, _home, _stopper, draw_launch
-from lagless.scenarios.space_trial import OPERATOR_SITE, ROBOT_SITE, run_trial
 from lagless.split_run import SplitRunError, run_split, split_window
+from lagless.systems.space.catching import SpaceCatching, _home, _stopper, draw_launch
+from lagless.systems.space.interceptor import InterceptingOperator
+from lagless.systems.space.trial import OPERATOR_SITE, ROBOT_SITE, run_trial
 
 pytestmark = pytest.mark.skipif(
     "fork" not in multiprocessing.get_all_start_methods(), reason="split runs need fork"

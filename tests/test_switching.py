@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from lagless.errors import ConfigError
-from lagless.models.switching import ActiveModel, ModelSwitch
+from lagless.systems.space.switching import ActiveModel, ModelSwitch
 
 P, L = ActiveModel.PROPAGATED, ActiveModel.LOCAL
 

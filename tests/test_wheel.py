@@ -100,7 +100,7 @@ def test_the_wheel_carries_every_file_of_the_package(wheel: Path) -> None:
     carried = {name for name in names if name.startswith("lagless/")}
     assert carried == _package_files()
     assert "lagless/py.typed" in carried
-    scenes = {name for name in carried if name.startswith("lagless/world/scenes/")}
+    scenes = {name for name in carried if Path(name).parent.name == "scenes"}
     assert {"wall.xml", "curved_surface.xml", "book_and_plank.xml", "air_bearing_pod.xml"} <= {
         Path(name).name for name in scenes
     }

@@ -16,11 +16,11 @@ MMT paper on real depth frames (160 x 120 8-bit as in the paper, and full-size 1
 beside lossless H.264; the fourth (:mod:`lagless.bench.cloud`) the point-cloud proxy's
 render tick on a 19,200-point cloud beside a brute-force oracle, and the KD-tree rebuild;
 the fifth (:mod:`lagless.bench.xu`) the real-time factor of ``xu_exploration``; the sixth
-(:mod:`lagless.bench.space`) the space paper's propagated model per 2 ms sample at round-trip
-delays of 0.5, 2 and 10 s beside the straightforward propagation, and
-(:mod:`lagless.bench.catching`) the real-time factor of a ``catching`` trial beside the same
-trial with the paper's propagation loop; the last (:mod:`lagless.bench.auth`) the cost of
-sealing and opening an authenticated packet.
+(:mod:`lagless.systems.space.bench_propagation`) the space paper's propagated model per
+2 ms sample at round-trip delays of 0.5, 2 and 10 s beside the straightforward
+propagation, and (:mod:`lagless.systems.space.bench_catching`) the real-time factor of a
+``catching`` trial beside the same trial with the paper's propagation loop; the last
+(:mod:`lagless.bench.auth`) the cost of sealing and opening an authenticated packet.
 :mod:`lagless.bench.tables` prints the first two;
 :mod:`lagless.bench.timing` holds the timing helpers they share.
 """
@@ -33,14 +33,14 @@ from typing import Any
 from rich.console import Console
 
 from lagless.bench.auth import auth_rows, print_auth
-from lagless.bench.catching import catching_runs, print_catching
 from lagless.bench.cloud import cloud_rendering, print_cloud
 from lagless.bench.codecs import depth_codecs, print_codecs
 from lagless.bench.direct import codec_rows, direct_rows, link_row
 from lagless.bench.planar import planar_mmt
-from lagless.bench.space import print_space, propagation_rows
 from lagless.bench.tables import print_direct, print_planar
 from lagless.bench.xu import print_xu, xu_runs
+from lagless.systems.space.bench_catching import catching_runs, print_catching
+from lagless.systems.space.bench_propagation import print_space, propagation_rows
 
 __all__ = ["run_bench"]
 

@@ -10,22 +10,3 @@ from lagless.control.arm import ArmForceController, ArmKinematics
 from lagless.control.cartesian import CartesianController, CartesianGains
 
 __all__ = ["ArmForceController", "ArmKinematics", "CartesianController", "CartesianGains"]
-
-# The space-pod paper's virtual robot: a PHANToM Premium 1.5 under joint PID (lagless.control.phantom).
-from lagless.control.phantom import (
-    PhantomDynamics,
-    PhantomJointPID,
-    PhantomKinematics,
-    PhantomParams,
-    PhantomPIDGains,
-    VirtualRobot,
-)
-
-__all__ += [
-    "PhantomDynamics",
-    "PhantomJointPID",
-    "PhantomKinematics",
-    "PhantomPIDGains",
-    "PhantomParams",
-    "VirtualRobot",
-]

@@ -17,29 +17,3 @@ __all__ = [
     "device_preset",
     "minimum_jerk",
 ]
-
-# The catching experiment's operator (space paper, Sec. IV-A): the display and the interceptor.
-from lagless.operators.display import DISPLAY_MODES, Display, DisplayMode, PodView, Scene, display_mode
-from lagless.operators.interceptor import (
-    Aim,
-    Decision,
-    DeviceMapping,
-    InterceptingOperator,
-    InterceptParams,
-    predict_interception,
-)
-
-__all__ += [
-    "DISPLAY_MODES",
-    "Aim",
-    "Decision",
-    "DeviceMapping",
-    "Display",
-    "DisplayMode",
-    "InterceptParams",
-    "InterceptingOperator",
-    "PodView",
-    "Scene",
-    "display_mode",
-    "predict_interception",
-]

@@ -30,8 +30,3 @@ __all__ = [
     "protect_velocity",
     "render_reference",
 ]
-
-# Virtual fixtures on the device workspace (space paper, Sec. III-C.1).
-from lagless.rendering.fixtures import FixtureParams, FixturePlane, VirtualFixtures, catching_fixtures
-
-__all__ += ["FixtureParams", "FixturePlane", "VirtualFixtures", "catching_fixtures"]

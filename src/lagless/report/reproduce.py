@@ -219,7 +219,7 @@ def _reproduce_xu(*args: object, **kwargs: object) -> Path:
 
 
 def _reproduce_space(*args: object, **kwargs: object) -> Path:
-    from lagless.report.reproduce_space import reproduce_space
+    from lagless.systems.space.reproduce import reproduce_space
 
     return reproduce_space(*args, **kwargs)  # type: ignore[arg-type]
 

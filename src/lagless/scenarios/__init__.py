@@ -5,11 +5,11 @@ from __future__ import annotations
 from lagless.errors import ConfigError
 from lagless.scenarios.base import NONDETERMINISTIC_METRICS, STANDARD_METRICS, ProgressFn, Scenario
 from lagless.scenarios.direct import DirectScenario
-from lagless.scenarios.space import SpaceCatching
-from lagless.scenarios.space_contact import SpaceContact
 from lagless.scenarios.willaert import WillaertBilateral, WillaertEstimator
 from lagless.scenarios.xu import XuExploration
 from lagless.scenarios.xu_wave import XuWave
+from lagless.systems.space.catching import SpaceCatching
+from lagless.systems.space.contact import SpaceContact
 
 __all__ = [
     "NONDETERMINISTIC_METRICS",

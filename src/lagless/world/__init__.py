@@ -23,9 +23,3 @@ __all__ = [
     "build_wall_world",
     "contact_solref",
 ]
-
-# The air-bearing pod test-bed (the space-moving-objects paper): build_pod_world builds it
-# from PodWorldParams, as a PodWorld.
-from lagless.world.pod_world import PodWorld, PodWorldParams, build_pod_world
-
-__all__ += ["PodWorld", "PodWorldParams", "build_pod_world"]

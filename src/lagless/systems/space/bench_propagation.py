@@ -1,10 +1,10 @@
 """The propagated-model rows of ``lagless bench`` (space paper, Sec. III-C.3).
 
-One :meth:`~lagless.models.propagation.PodPropagator.update` per controller sample (500 Hz),
+One :meth:`~lagless.systems.space.propagation.PodPropagator.update` per controller sample (500 Hz),
 vision packets at 30 Hz (a drifting, spinning pod with vision noise), at round-trip delays
 of 0.5, 2 and 10 s: the per-sample cost over all samples against the target ``p99 < 50 µs,
 flat in the delay``, and apart for the samples with and without a packet. Beside it the
-straightforward method (:func:`~lagless.models.propagation.propagate_reference`: T_d / T_s
+straightforward method (:func:`~lagless.systems.space.propagation.propagate_reference`: T_d / T_s
 Ralston steps, what the paper runs every sample) from initial values the propagator used,
 with the largest difference between the two predictions. The target is ``met`` where every
 delay's p99 is under 50 µs and the largest p99 is at most twice the smallest.
@@ -22,8 +22,8 @@ from rich.console import Console
 from rich.table import Table
 
 from lagless.bench.timing import percentiles
-from lagless.models.pod import PodParams
-from lagless.models.propagation import (
+from lagless.systems.space.pod import PodParams
+from lagless.systems.space.propagation import (
     CONTROL_STEP,
     PodMeasurement,
     PodPropagator,

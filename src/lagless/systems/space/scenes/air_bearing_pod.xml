@@ -4,7 +4,7 @@
   3-DOF Cartesian-stage stand-in for the PHANToM Premium 1.5A) carrying an end effector, the
   gecko gripper or a foam pad. SI units throughout [m, kg, s, N]; z is up, the floor is z = 0.
 
-  lagless.world.pod_world.build_pod_world loads this file with mujoco.MjSpec and overwrites
+  lagless.systems.space.world.build_pod_world loads this file with mujoco.MjSpec and overwrites
   the values that PodWorldParams sets (pod size, mass and inertia, air-bearing drag, robot
   and effector masses, effector orientation, actuator force limits, contact parameters) and
   deletes the end effector that is not selected (with the latch, if the pad is chosen). The

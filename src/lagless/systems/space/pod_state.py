@@ -1,6 +1,6 @@
 """The free-floating pod's state from fiducial readings: two estimators, one interface.
 
-Both take :class:`~lagless.sensors.fiducial.FiducialReading` s one at a time and return a
+Both take :class:`~lagless.systems.space.fiducial.FiducialReading` s one at a time and return a
 :class:`PodStateEstimate` at the reading's capture time: position, yaw, world-frame
 velocity and yaw rate. Neither propagates to "now": that is the propagated model's job.
 
@@ -32,8 +32,8 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from lagless.config import check, param
 from lagless.errors import ConfigError
-from lagless.models.pod import PodParams, free_pod_dynamics, pod_dynamics
-from lagless.sensors.fiducial import FiducialParams, FiducialReading, wrap_angle
+from lagless.systems.space.fiducial import FiducialParams, FiducialReading, wrap_angle
+from lagless.systems.space.pod import PodParams, free_pod_dynamics, pod_dynamics
 
 __all__ = [
     "ButterworthParams",

@@ -29,8 +29,8 @@ import numpy.typing as npt
 
 from lagless.config import check, param
 from lagless.errors import ConfigError
-from lagless.models.integrators import bogacki_shampine_step
-from lagless.models.pod import PodParams, pod_dynamics
+from lagless.systems.space.integrators import bogacki_shampine_step
+from lagless.systems.space.pod import PodParams, pod_dynamics
 
 __all__ = ["ContactLaw", "LocalContactModel", "LocalStep", "PodShape"]
 

@@ -1,10 +1,10 @@
 """One trial of the space paper's experiments (Sec. IV): the air-bearing test-bed, the link,
 the operator station and a simulated operator, composed and run until the trial is over.
 
-The remote site (:class:`lagless.remote_pod.PodRemoteSide`) runs the world
-(:mod:`lagless.world.pod_world`) with its fiducial tracker and sends poses and the robot's
+The remote site (:class:`lagless.systems.space.remote.PodRemoteSide`) runs the world
+(:mod:`lagless.systems.space.world`) with its fiducial tracker and sends poses and the robot's
 state; the local side (:class:`lagless.local.LocalSide` with
-:class:`lagless.models.pod_feedback.PodFeedback`) estimates, propagates, switches, renders and
+:class:`lagless.systems.space.pod_feedback.PodFeedback`) estimates, propagates, switches, renders and
 displays; the operator acts on the display (catching) or follows a timed plan (contact).
 They share only the encoded packets of a :class:`lagless.link.SimulatedLink`, so the robot
 site may run in a process of its own (:mod:`lagless.split_run`, ``link.split_sites``), with
@@ -32,9 +32,22 @@ import numpy.typing as npt
 
 from lagless.clock import TICK, Rate, RunTiming, Scheduler, ticks_for
 from lagless.config import check, param
-from lagless.control.phantom import VirtualRobot
 from lagless.errors import ConfigError
-from lagless.estimation.pod_state import (
+from lagless.link import SimulatedLink
+from lagless.local import LocalSide
+from lagless.operators import DEVICE_PRESETS, HapticDevice, OperatorParams, device_preset
+from lagless.recorder import Recorder
+from lagless.scenarios.loop import Hand, OperatorLoop
+from lagless.split_run import run_split, split_window
+from lagless.systems.space.display import Display
+from lagless.systems.space.fiducial import FiducialParams, FiducialReading, FiducialTracker
+from lagless.systems.space.fixtures import FixtureParams, catching_fixtures
+from lagless.systems.space.interceptor import DeviceMapping
+from lagless.systems.space.local_contact import ContactLaw, LocalContactModel, PodShape
+from lagless.systems.space.phantom.robot import VirtualRobot
+from lagless.systems.space.pod import PodParams
+from lagless.systems.space.pod_feedback import PodFeedback
+from lagless.systems.space.pod_state import (
     ButterworthParams,
     ButterworthVelocity,
     PodStateEstimator,
@@ -42,28 +55,10 @@ from lagless.estimation.pod_state import (
     PodUKFParams,
     model_state,
 )
-from lagless.link import SimulatedLink
-from lagless.local import LocalSide
-from lagless.models.local_contact import ContactLaw, LocalContactModel, PodShape
-from lagless.models.pod import PodParams
-from lagless.models.pod_feedback import PodFeedback
-from lagless.models.propagation import CONTROL_STEP, PaperLoopPropagator, PodMeasurement, PodPropagator
-from lagless.models.switching import ActiveModel, ModelSwitch
-from lagless.operators import (
-    DEVICE_PRESETS,
-    DeviceMapping,
-    Display,
-    HapticDevice,
-    OperatorParams,
-    device_preset,
-)
-from lagless.recorder import Recorder
-from lagless.remote_pod import PodRemoteSide
-from lagless.rendering.fixtures import FixtureParams, catching_fixtures
-from lagless.scenarios.loop import Hand, OperatorLoop
-from lagless.sensors.fiducial import FiducialParams, FiducialReading, FiducialTracker
-from lagless.split_run import run_split, split_window
-from lagless.world.pod_world import Impact, PodWorld, PodWorldParams, build_pod_world
+from lagless.systems.space.propagation import CONTROL_STEP, PaperLoopPropagator, PodMeasurement, PodPropagator
+from lagless.systems.space.remote import PodRemoteSide
+from lagless.systems.space.switching import ActiveModel, ModelSwitch
+from lagless.systems.space.world import Impact, PodWorld, PodWorldParams, build_pod_world
 
 __all__ = [
     "ESTIMATORS",
@@ -86,8 +81,8 @@ __all__ = [
 FloatArray = npt.NDArray[np.float64]
 
 PROPAGATIONS = ("incremental", "paper_loop")
-"""How the propagated model is computed: :class:`~lagless.models.propagation.PodPropagator`
-(incremental, flat cost) or :class:`~lagless.models.propagation.PaperLoopPropagator` (the
+"""How the propagated model is computed: :class:`~lagless.systems.space.propagation.PodPropagator`
+(incremental, flat cost) or :class:`~lagless.systems.space.propagation.PaperLoopPropagator` (the
 paper's T_d / T_s steps per sample: the baseline)."""
 
 ESTIMATORS = ("butterworth", "ukf")
@@ -452,7 +447,7 @@ def replay_predictions(
     """The predictions the local side would have made with ``estimator``, from the same
     poses arriving at the same times: on each 2 ms sample up to ``duration`` [s], the poses
     that arrived by then go to the estimator, and its newest valid state to the propagator
-    (as :class:`lagless.models.pod_feedback.PodFeedback` does)."""
+    (as :class:`lagless.systems.space.pod_feedback.PodFeedback` does)."""
     propagator = PodPropagator(pod, delay)
     n = round(duration / CONTROL_STEP)
     times = np.arange(n) * CONTROL_STEP

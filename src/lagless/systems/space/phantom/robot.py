@@ -2,12 +2,12 @@
 
 Sec. III-C.2 of the space-pod paper: the local robot is a PHANToM Premium 1.5A with the
 dynamic model of Abbott's thesis (its ref. [16]; here Cavusoglu et al. 2002's closed form,
-see :mod:`lagless.control.phantom_dynamics`), in joint coordinates, with one PID per joint,
+see :mod:`lagless.systems.space.phantom.dynamics`), in joint coordinates, with one PID per joint,
 a static torque offset on joint 2 and an open-loop gain on joint 3's desired angle; the
 contact forces of the local model act on it as joint torques τ = Jᵀ F. This module holds
 the kinematics and :class:`VirtualRobot`; the parameters, the dynamics and the PID are in
-:mod:`~lagless.control.phantom_params`, :mod:`~lagless.control.phantom_dynamics` and
-:mod:`~lagless.control.phantom_pid`, re-exported here.
+:mod:`~lagless.systems.space.phantom.params`, :mod:`~lagless.systems.space.phantom.dynamics` and
+:mod:`~lagless.systems.space.phantom.pid`, re-exported here.
 
 Conventions (Cavusoglu et al. 2002's joint angles):
 
@@ -36,11 +36,11 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from lagless.control import phantom_kernels as kernels
-from lagless.control.phantom_dynamics import MAX_RATE, PhantomDynamics
-from lagless.control.phantom_params import PhantomParams, vec3
-from lagless.control.phantom_pid import PhantomJointPID, PhantomPIDGains
 from lagless.errors import ConfigError
+from lagless.systems.space.phantom import kernels as kernels
+from lagless.systems.space.phantom.dynamics import MAX_RATE, PhantomDynamics
+from lagless.systems.space.phantom.params import PhantomParams, vec3
+from lagless.systems.space.phantom.pid import PhantomJointPID, PhantomPIDGains
 
 __all__ = [
     "PhantomDynamics",
@@ -221,7 +221,7 @@ class VirtualRobot:
 
     def step_inplace(self, dt: float = 0.001) -> None:
         """Advance the robot by one tick ``dt`` [s]: PID torques plus contact torques, integrated
-        (:func:`~lagless.control.phantom_kernels.robot_step`)."""
+        (:func:`~lagless.systems.space.phantom.kernels.robot_step`)."""
         if not (0.0 < dt <= 0.01):
             raise ConfigError(f"dt [s] must be in (0, 0.01] (the tick is 0.001 s), got {dt!r}")
         try:
@@ -240,7 +240,7 @@ class VirtualRobot:
 
     def track(self, position: npt.ArrayLike, dt: float = 0.001) -> tuple[FloatArray, FloatArray]:
         """:meth:`set_target` then :meth:`step_inplace` in one compiled call
-        (:func:`~lagless.control.phantom_kernels.robot_track`): the controller's sample. Returns
+        (:func:`~lagless.systems.space.phantom.kernels.robot_track`): the controller's sample. Returns
         the end effector's new position (3,) world [m] and velocity (3,) [m/s]."""
         x, y, z = vec3(position, "position [m]")
         if not (0.0 < dt <= 0.01):

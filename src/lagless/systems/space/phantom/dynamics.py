@@ -4,7 +4,7 @@ The model is the closed form of Cavusoglu, Feygin and Tendick, "A critical study
 mechanical and electrical properties of the PHANToM haptic interface and improvements for
 high performance control", Presence 11(6), 2002 (the model the space-pod paper takes from
 Abbott's thesis, its ref. [16]). Joint angles follow that paper (see
-:mod:`lagless.control.phantom`): q1 base yaw, q2 upper-arm elevation, q3 forearm angle from
+:mod:`lagless.systems.space.phantom.robot`): q1 base yaw, q2 upper-arm elevation, q3 forearm angle from
 the downward vertical. The arm is five rigid bodies: a (forearm, length l2), c (the
 parallelogram's lower link, parallel to the upper arm, hung at l3 below the shoulder), be
 (upper arm with its drum), df (the q3 drive link with its drum and counterweight) and the
@@ -30,9 +30,9 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from lagless.control import phantom_kernels as kernels
-from lagless.control.phantom_params import PhantomParams, vec3
 from lagless.errors import ConfigError
+from lagless.systems.space.phantom import kernels as kernels
+from lagless.systems.space.phantom.params import PhantomParams, vec3
 
 __all__ = ["PhantomDynamics", "PhantomParams"]
 
@@ -41,7 +41,7 @@ MAX_RATE = 1000.0  # [rad/s]: a step ending faster than this is refused (motors'
 
 
 def _coefficients(p: PhantomParams) -> FloatArray:
-    """The constants of M, C, G and F, packed as :mod:`~lagless.control.phantom_kernels` reads
+    """The constants of M, C, G and F, packed as :mod:`~lagless.systems.space.phantom.kernels` reads
     them (indices ``A0`` ... ``BV``), computed once from the parameters."""
     ma, mc, l1, l2, l3 = p.m_a, p.m_c, p.l1, p.l2, p.l3
     yaw_sum = p.i_a_yy + p.i_a_zz + p.i_be_yy + p.i_be_zz + p.i_c_yy + p.i_c_zz + p.i_df_yy + p.i_df_zz
@@ -85,7 +85,7 @@ class PhantomDynamics:
     """The arm's state (q [rad], q̇ [rad/s]) and its equations of motion.
 
     The methods that take ``q``/``qdot`` are pure; :meth:`step_inplace` advances the held
-    state. The arithmetic is in :mod:`~lagless.control.phantom_kernels` (compiled): a step
+    state. The arithmetic is in :mod:`~lagless.systems.space.phantom.kernels` (compiled): a step
     costs a few microseconds.
     """
 
@@ -173,7 +173,7 @@ class PhantomDynamics:
     def step_inplace(self, dt: float, tau: npt.ArrayLike) -> None:
         """Advance the state by ``dt`` [s] under joint torques ``tau`` (3,) [N·m], held over the step.
 
-        Classical RK4 on the smooth dynamics (:func:`~lagless.control.phantom_kernels.rk4_step`),
+        Classical RK4 on the smooth dynamics (:func:`~lagless.systems.space.phantom.kernels.rk4_step`),
         then the hard stops. A NaN or infinite torque is taken as zero torque; a step that would
         overflow or end faster than 1000 rad/s (absurd torques) stops the arm where it is
         instead; so the state never becomes NaN.

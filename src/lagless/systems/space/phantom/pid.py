@@ -2,7 +2,7 @@
 
 One PID per joint with the paper's gains, a static torque offset on joint 2 and an open-loop
 gain on joint 3's desired angle, with a clamped integral (anti-windup) and the motors' torque
-limits. Joint conventions as in :mod:`lagless.control.phantom`.
+limits. Joint conventions as in :mod:`lagless.systems.space.phantom.robot`.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ import numpy as np
 import numpy.typing as npt
 
 from lagless.config import check, param
-from lagless.control.phantom_kernels import pid_torques
-from lagless.control.phantom_params import vec3
 from lagless.errors import ConfigError
+from lagless.systems.space.phantom.kernels import pid_torques
+from lagless.systems.space.phantom.params import vec3
 
 __all__ = ["PhantomJointPID", "PhantomPIDGains"]
 
@@ -85,7 +85,7 @@ class PhantomJointPID:
         self.integral = np.zeros(3)
         columns = (self._kp, self._ki, self._kd, self._ref, self._offset, self._limit, self._i_max)
         self.packed = np.column_stack(columns).ravel()
-        """The gains and limits as :func:`~lagless.control.phantom_kernels.pid_torques` reads them."""
+        """The gains and limits as :func:`~lagless.systems.space.phantom.kernels.pid_torques` reads them."""
 
     def reset(self) -> None:
         """Empty the integral."""

@@ -42,8 +42,8 @@ import numpy.typing as npt
 
 from lagless.config import check_range
 from lagless.errors import ConfigError
-from lagless.models.integrators import ralston_step
-from lagless.models.pod import PodParams, pod_dynamics
+from lagless.systems.space.integrators import ralston_step
+from lagless.systems.space.pod import PodParams, pod_dynamics
 
 __all__ = [
     "CONTROL_STEP",

@@ -22,7 +22,7 @@ from lagless.config import apply_overrides
 from lagless.report.claims import metric_text
 from lagless.results import RunResult
 from lagless.scenarios import get_scenario
-from lagless.scenarios.space_contact import CASES
+from lagless.systems.space.contact import CASES
 
 __all__ = ["SPACE_FIGURES", "TABLE_I", "reproduce_space"]
 

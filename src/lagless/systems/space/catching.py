@@ -1,7 +1,7 @@
 """Scenario ``catching``: catching a free-floating pod under delay (the space paper, Sec. IV-A,
 Table I and Fig. 5).
 
-Each trial (:mod:`lagless.scenarios.space_trial`): the pod rests on the air-bearing
+Each trial (:mod:`lagless.systems.space.trial`): the pod rests on the air-bearing
 test-bed, ``travel`` from where it will meet the gripper; at ``launch_time`` it is pushed
 towards the robot at a speed drawn in [speed_min, speed_max], ``angle_min``-``angle_max``
 off the x axis (from the +x side), aimed at a point ``cross_min``-``cross_max`` to the left
@@ -30,15 +30,17 @@ import numpy as np
 
 from lagless.config import as_dict, check, group, param
 from lagless.errors import ConfigError
-from lagless.estimation.pod_state import ButterworthParams
-from lagless.operators import DeviceMapping, Display, InterceptingOperator, InterceptParams, OperatorParams
-from lagless.operators.display import DISPLAY_MODES
-from lagless.rendering.fixtures import FixtureParams
+from lagless.operators import OperatorParams
 from lagless.results import RunResult
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import Hand
-from lagless.scenarios.space_report import catching_result
-from lagless.scenarios.space_trial import (
+from lagless.systems.space.display import DISPLAY_MODES, Display
+from lagless.systems.space.fiducial import FiducialParams
+from lagless.systems.space.fixtures import FixtureParams
+from lagless.systems.space.interceptor import DeviceMapping, InterceptingOperator, InterceptParams
+from lagless.systems.space.pod_state import ButterworthParams
+from lagless.systems.space.report import catching_result
+from lagless.systems.space.trial import (
     ESTIMATORS,
     Launch,
     SpaceLinkParams,
@@ -49,8 +51,7 @@ from lagless.scenarios.space_trial import (
     setup_of,
     trial_progress,
 )
-from lagless.sensors.fiducial import FiducialParams
-from lagless.world.pod_world import PodWorld, PodWorldParams
+from lagless.systems.space.world import PodWorld, PodWorldParams
 
 __all__ = ["CatchingConfig", "SpaceCatching", "draw_launch"]
 
@@ -242,7 +243,7 @@ class SpaceCatching:
 
 def _home(config: CatchingConfig) -> np.ndarray:
     """The robot's home position (3,) [m] in the world built from ``config``."""
-    from lagless.world.pod_world import build_pod_world
+    from lagless.systems.space.world import build_pod_world
 
     home: np.ndarray = build_pod_world(config.world).home.copy()
     return home

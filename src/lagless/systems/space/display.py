@@ -38,10 +38,10 @@ import numpy.typing as npt
 
 from lagless.clock import TICK, Rate, rate
 from lagless.errors import ConfigError
-from lagless.models.pod import PodParams, pod_dynamics
+from lagless.systems.space.pod import PodParams, pod_dynamics
 
 if TYPE_CHECKING:  # only for the annotation: the estimation package is heavy to import
-    from lagless.estimation.pod_state import PodStateEstimate
+    from lagless.systems.space.pod_state import PodStateEstimate
 
 __all__ = ["DISPLAY_MODES", "Display", "DisplayMode", "PodView", "Scene", "display_mode"]
 
@@ -181,7 +181,7 @@ class Display:
         robot_delayed: the newest measured robot (gripper) position [m]
         robot_predicted: the virtual robot's position [m]
         pod_local: the local contact model's pod, given only while it is the active model
-            (:class:`lagless.models.switching.ModelSwitch`); shown instead of
+            (:class:`lagless.systems.space.switching.ModelSwitch`); shown instead of
             ``pod_predicted`` in the full mode
         """
         tick = round(t / TICK)

@@ -20,7 +20,7 @@ from rich.table import Table
 from lagless.bench.timing import real_time_factor
 from lagless.config import apply_overrides
 from lagless.scenarios import get_scenario
-from lagless.scenarios.space_trial import OPERATOR_SITE, ROBOT_SITE
+from lagless.systems.space.trial import OPERATOR_SITE, ROBOT_SITE
 from lagless.tables import print_table
 
 __all__ = ["catching_runs", "print_catching"]

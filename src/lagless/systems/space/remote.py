@@ -27,8 +27,8 @@ from lagless.clock import Rate
 from lagless.errors import DecodeError
 from lagless.link import Endpoint
 from lagless.messages import OperatorCommand, RobotState, register_message
-from lagless.sensors.fiducial import FiducialTracker
-from lagless.world.pod_world import PodWorld
+from lagless.systems.space.fiducial import FiducialTracker
+from lagless.systems.space.world import PodWorld
 
 __all__ = ["PodPose", "PodRemoteSide"]
 

@@ -4,25 +4,25 @@ and feels of the free-floating pod.
 At each sample of the local controller (every ``control_period`` haptic ticks: 2 ms, the
 paper's 500 Hz, Sec. III-C.3), :class:`PodFeedback` (a :class:`lagless.local.Feedback`):
 
-1. drives the virtual robot (:class:`lagless.control.phantom.VirtualRobot`) to where the
+1. drives the virtual robot (:class:`lagless.systems.space.phantom.robot.VirtualRobot`) to where the
    device points (``x = origin + scale · x_device``, world frame);
-2. advances the propagated model (:class:`lagless.models.propagation.PodPropagator`) from the
+2. advances the propagated model (:class:`lagless.systems.space.propagation.PodPropagator`) from the
    newest vision state, estimated from the delayed fiducial poses
-   (:mod:`lagless.estimation.pod_state`);
-3. applies Fig. 3's switch (:class:`lagless.models.switching.ModelSwitch`): while the
+   (:mod:`lagless.systems.space.pod_state`);
+3. applies Fig. 3's switch (:class:`lagless.systems.space.switching.ModelSwitch`): while the
    virtual robot's end effector touches the propagated pod, the local model
-   (:class:`lagless.models.local_contact.LocalContactModel`, reset to the propagated state at
+   (:class:`lagless.systems.space.local_contact.LocalContactModel`, reset to the propagated state at
    the switch) takes over, and its contact force goes to the virtual robot and, opposite,
    to the device; in free space the device feels nothing;
-4. feeds the display (:class:`lagless.operators.display.Display`) with the delayed and the
+4. feeds the display (:class:`lagless.systems.space.display.Display`) with the delayed and the
    predicted pod and robot (the local model's pod while it is active).
 
 Every haptic tick the device gets the held contact force plus the virtual fixtures' force
-(:mod:`lagless.rendering.fixtures`), computed at the tick's device position. Each pose that
+(:mod:`lagless.systems.space.fixtures`), computed at the tick's device position. Each pose that
 arrives is kept in :attr:`PodFeedback.arrivals` with its arrival time, so that another
 estimator can be run on exactly the same inputs after the run.
 
-Only decoded packets come in: :class:`~lagless.remote_pod.PodPose` (the fiducial poses) and
+Only decoded packets come in: :class:`~lagless.systems.space.remote.PodPose` (the fiducial poses) and
 :class:`~lagless.messages.RobotState` (the remote robot, delayed).
 """
 
@@ -34,19 +34,24 @@ import numpy as np
 import numpy.typing as npt
 
 from lagless.clock import TICK
-from lagless.control.phantom import VirtualRobot
 from lagless.errors import ConfigError
-from lagless.estimation.pod_state import PodStateEstimator, model_state
 from lagless.messages import Message, OperatorCommand, Packet, RobotState
-from lagless.models.local_contact import LocalContactModel
-from lagless.models.pod import PodParams
-from lagless.models.propagation import PaperLoopPropagator, PodMeasurement, PodPrediction, PodPropagator
-from lagless.models.switching import ActiveModel, ModelSwitch
 from lagless.operators.device import HapticDevice
-from lagless.operators.display import Display, PodView
-from lagless.remote_pod import PodPose
-from lagless.rendering.fixtures import VirtualFixtures
-from lagless.sensors.fiducial import FiducialReading
+from lagless.systems.space.display import Display, PodView
+from lagless.systems.space.fiducial import FiducialReading
+from lagless.systems.space.fixtures import VirtualFixtures
+from lagless.systems.space.local_contact import LocalContactModel
+from lagless.systems.space.phantom.robot import VirtualRobot
+from lagless.systems.space.pod import PodParams
+from lagless.systems.space.pod_state import PodStateEstimator, model_state
+from lagless.systems.space.propagation import (
+    PaperLoopPropagator,
+    PodMeasurement,
+    PodPrediction,
+    PodPropagator,
+)
+from lagless.systems.space.remote import PodPose
+from lagless.systems.space.switching import ActiveModel, ModelSwitch
 
 __all__ = ["PodFeedback"]
 

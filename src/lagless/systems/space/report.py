@@ -23,9 +23,9 @@ import numpy as np
 
 from lagless.clock import TICK
 from lagless.metrics import energy_generated, port_energy
-from lagless.models.propagation import CONTROL_STEP
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure
-from lagless.scenarios.space_trial import (
+from lagless.systems.space.propagation import CONTROL_STEP
+from lagless.systems.space.trial import (
     ESTIMATORS,
     UNITS,
     TrialRecord,
@@ -36,8 +36,8 @@ from lagless.scenarios.space_trial import (
 )
 
 if TYPE_CHECKING:
-    from lagless.scenarios.space import CatchingConfig
-    from lagless.world.pod_world import PodWorldParams
+    from lagless.systems.space.catching import CatchingConfig
+    from lagless.systems.space.world import PodWorldParams
 
 __all__ = [
     "aligned_prediction",
@@ -254,8 +254,8 @@ def catching_result(
     name: str, config_dict: dict[str, Any], seed: int, config: CatchingConfig, trials: list[list[TrialRecord]]
 ) -> RunResult:
     """The catching run's result: Table I's counts, the RMSEs, the first trial's series."""
-    from lagless.scenarios.space import attempt_outcome, contact_line
-    from lagless.world.pod_world import build_pod_world
+    from lagless.systems.space.catching import attempt_outcome, contact_line
+    from lagless.systems.space.world import build_pod_world
 
     home = build_pod_world(config.world).home
     contact_y = contact_line(config, home)

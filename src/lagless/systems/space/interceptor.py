@@ -3,7 +3,7 @@ acting only on what the display shows.
 
 Strategy, as a human does it from a screen:
 
-1. **Perceive** each new display frame (:class:`lagless.operators.display.Display`, 58.8 Hz).
+1. **Perceive** each new display frame (:class:`lagless.systems.space.display.Display`, 58.8 Hz).
 2. **Predict**, by constant-velocity extrapolation of the shown pod position and velocity,
    where the pod will cross the *contact line*: the line, parallel to the *interception
    line* in front of the robot, on which the pod's centre lies when its face touches the
@@ -60,7 +60,7 @@ handle, and so on the hand, through the arm impedance). ``OperatorParams.reactio
 (to felt forces) is not used either; the visual reaction time is ``reaction_time`` here.
 
 Frames. Display positions are world (robot) frame, planar; the device frame is as in
-:mod:`lagless.rendering.fixtures` (x right, y forward, z up), mapped as the remote side
+:mod:`lagless.systems.space.fixtures` (x right, y forward, z up), mapped as the remote side
 does: ``robot = origin + scale · device`` in x, y; the device z is held at the working
 height.
 """
@@ -76,8 +76,8 @@ import numpy.typing as npt
 
 from lagless.config import check, param
 from lagless.errors import ConfigError
-from lagless.operators.display import Display, Scene
 from lagless.operators.human import OperatorParams, minimum_jerk
+from lagless.systems.space.display import Display, Scene
 
 __all__ = [
     "Aim",
@@ -146,7 +146,7 @@ class InterceptParams:
       16 × 12 cm workspace; planar arm reaches of 10-30 cm peak at 0.5-1 m/s (Flash &
       Hogan, 1985), a wrist-and-finger stylus move is slower; the figures are estimates.
     * facing π/2: the gripper faces +y, into the test-bed (as
-      :class:`lagless.world.pod_world.PodWorldParams` ``effector_yaw``); line_offset 4 cm:
+      :class:`lagless.systems.space.world.PodWorldParams` ``effector_yaw``); line_offset 4 cm:
       the interception line lies 4 cm in front of the robot's home; contact_offset 5.5 cm:
       half the pod's 11 cm hull (the pod world's default), centre to face.
     * replan_threshold 1 cm: a shift of the predicted crossing the operator acts on;
@@ -161,7 +161,7 @@ class InterceptParams:
       view's delay, so the operator commits later; a predicted view shows it shorter,
       and the operator commits early enough to absorb the command's delay too.
     * reach_x 6.5 cm, reach_y 4.5 cm: hand targets stay 5 mm inside the default fixtures'
-      walls (:class:`lagless.rendering.fixtures.FixtureParams`, ±7 cm, +5 cm), room for
+      walls (:class:`lagless.systems.space.fixtures.FixtureParams`, ±7 cm, +5 cm), room for
       the handle's overshoot at the end of a fast reach (about 2 mm).
     * lunge_reach 0 (no lunge), lunge_time 0.15 s, lunge_tau 0.45 s (≥ reaction_time +
       lunge_time, so the lunge ends about when the pod arrives).

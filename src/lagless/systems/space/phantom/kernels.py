@@ -1,8 +1,8 @@
 """The virtual PHANToM's per-sample arithmetic as compiled kernels (:mod:`lagless.jit`).
 
-The equations are those documented in :mod:`lagless.control.phantom_dynamics` (M, C, G, F of
-Cavusoglu et al. 2002), :mod:`lagless.control.phantom_pid` (Sec. III-C.2's joint PID) and
-:mod:`lagless.control.phantom` (kinematics); the classes there hold the parameters and the
+The equations are those documented in :mod:`lagless.systems.space.phantom.dynamics` (M, C, G, F of
+Cavusoglu et al. 2002), :mod:`lagless.systems.space.phantom.pid` (Sec. III-C.2's joint PID) and
+:mod:`lagless.systems.space.phantom.robot` (kinematics); the classes there hold the parameters and the
 state and call these functions. Everything here is plain float arithmetic on the packed
 constants below, so numba compiles it; each kernel's interpreted self is ``.py_func``.
 

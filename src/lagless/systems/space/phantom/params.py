@@ -1,8 +1,8 @@
 """Physical parameters of the PHANToM Premium 1.5, its joint limits and their projection.
 
-The parameters of :class:`lagless.control.phantom_dynamics.PhantomDynamics` (the model of
+The parameters of :class:`lagless.systems.space.phantom.dynamics.PhantomDynamics` (the model of
 Cavusoglu, Feygin and Tendick, Presence 11(6), 2002), each with its unit, range and source;
-joint conventions as in :mod:`lagless.control.phantom`.
+joint conventions as in :mod:`lagless.systems.space.phantom.robot`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import numpy as np
 import numpy.typing as npt
 
 from lagless.config import check, param
-from lagless.control.phantom_kernels import clamp_joints
 from lagless.errors import ConfigError
+from lagless.systems.space.phantom.kernels import clamp_joints
 
 __all__ = ["PhantomParams"]
 

@@ -11,7 +11,7 @@ noise:
 * ``side_push`` (Fig. 7): the pod rests beside the pad, on its -x side; the operator pushes it
   in -x with the side of the pad.
 
-The operator follows a timed plan (:class:`lagless.operators.pusher.ScriptedHand`; reach
+The operator follows a timed plan (:class:`lagless.systems.space.pusher.ScriptedHand`; reach
 lengths in world metres, mapped to the device through the scale). On the local side, the
 propagated model runs in free space, and on contact Fig. 3's switch hands over to the local
 model, whose contact force pushes the virtual pod and, opposite, the virtual robot and the
@@ -28,22 +28,24 @@ import numpy as np
 
 from lagless.config import as_dict, check, group, param
 from lagless.errors import ConfigError
-from lagless.estimation.pod_state import ButterworthParams
-from lagless.operators import DeviceMapping, Display, OperatorParams
-from lagless.operators.display import DISPLAY_MODES
-from lagless.operators.pusher import Reach, ScriptedHand
-from lagless.rendering.fixtures import FixtureParams
+from lagless.operators import OperatorParams
 from lagless.results import MetricValue, RunResult
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import Hand
-from lagless.scenarios.space_report import (
+from lagless.systems.space.display import DISPLAY_MODES, Display
+from lagless.systems.space.fiducial import FiducialParams
+from lagless.systems.space.fixtures import FixtureParams
+from lagless.systems.space.interceptor import DeviceMapping
+from lagless.systems.space.pod_state import ButterworthParams
+from lagless.systems.space.pusher import Reach, ScriptedHand
+from lagless.systems.space.report import (
     local_model_error,
     model_share,
     pooled_prediction_rmse,
     standard_metrics,
     trial_result,
 )
-from lagless.scenarios.space_trial import (
+from lagless.systems.space.trial import (
     ESTIMATORS,
     Launch,
     SpaceLinkParams,
@@ -54,8 +56,7 @@ from lagless.scenarios.space_trial import (
     setup_of,
     trial_progress,
 )
-from lagless.sensors.fiducial import FiducialParams
-from lagless.world.pod_world import PodWorldParams, build_pod_world
+from lagless.systems.space.world import PodWorldParams, build_pod_world
 
 __all__ = ["CASES", "ContactConfig", "SpaceContact"]
 

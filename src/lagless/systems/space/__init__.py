@@ -1,0 +1,1 @@
+"""lagless.systems.space."""
