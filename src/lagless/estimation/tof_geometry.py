@@ -52,7 +52,7 @@ from lagless.estimation.depth_filters import (
     DepthPrefilter,
 )
 from lagless.estimation.self_filter import Pinhole, RobotShape, robot_box, without_edges, without_robot
-from lagless.estimation.vision_worker import POSES, PosedScene
+from lagless.sensors.raycast import POSES, PosedScene
 from lagless.sensors.tof import ToFCamera, ToFParams
 from lagless.updating.mode import GeometryRateLimiter
 from lagless.worker import NodeWorker

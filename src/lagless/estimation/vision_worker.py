@@ -26,26 +26,11 @@ import numpy.typing as npt
 
 from lagless.estimation.vision import VisionFrame, VisionPlaneSource
 from lagless.sensors.camera import StereoCameraModel
+from lagless.sensors.raycast import POSES, PosedScene
 from lagless.sensors.stereo import StereoCamera, StereoParams
 from lagless.worker import NodeWorker
 
-__all__ = ["POSES", "PosedScene", "VisionWorker"]
-
-POSES = ("geom_xpos", "geom_xmat", "xipos", "ximat")
-"""What a ray cast reads of the scene's state: the geoms' frames, and the bodies' inertial
-frames (MuJoCo culls rays by each body's bounding box, kept in that frame)."""
-
-
-class PosedScene:
-    """A scene posed by the poses it is sent (a copy of the model, its own data)."""
-
-    def __init__(self, model: mujoco.MjModel) -> None:
-        self.model = model
-        self.data = mujoco.MjData(model)
-
-    def pose(self, poses: tuple[np.ndarray, ...], names: tuple[str, ...] = POSES) -> None:
-        for name, value in zip(names, poses, strict=True):
-            getattr(self.data, name)[:] = value
+__all__ = ["VisionWorker"]
 
 
 class _VisionNode:

@@ -16,6 +16,9 @@ the extreme corners of its camera-frame bounding box give (``u = fx·x/z + cx`` 
 in ``x`` and ``z`` over the box). A pixel is re-cast when its centre, where its ray passes,
 lies within one pixel of such a rectangle. A sphere reaching behind the camera's image plane
 has no such rectangle: then every pixel is re-cast.
+
+A camera node in a process of its own casts into a :class:`PosedScene`: its own copy of the
+model, posed each frame by the :data:`POSES` arrays that the simulation sends it.
 """
 
 from __future__ import annotations
@@ -29,7 +32,24 @@ import numpy.typing as npt
 
 from lagless.sensors.camera import StereoCameraModel
 
-__all__ = ["PixelRays", "RayHits"]
+__all__ = ["POSES", "PixelRays", "PosedScene", "RayHits"]
+
+POSES = ("geom_xpos", "geom_xmat", "xipos", "ximat")
+"""What a ray cast reads of the scene's state: the geoms' frames, and the bodies' inertial
+frames (MuJoCo culls rays by each body's bounding box, kept in that frame)."""
+
+
+class PosedScene:
+    """A scene posed by the poses it is sent (a copy of the model, its own data)."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+
+    def pose(self, poses: tuple[np.ndarray, ...], names: tuple[str, ...] = POSES) -> None:
+        for name, value in zip(names, poses, strict=True):
+            getattr(self.data, name)[:] = value
+
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int32]
