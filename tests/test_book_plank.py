@@ -1,5 +1,5 @@
-"""Tests of the book-and-plank scene (lagless.world.book_plank) and the ToF camera on its
-robot (lagless.sensors.tof): the contacts have the stiffness and friction configured, and
+"""Tests of the book-and-plank scene (lagless.systems.pointcloud.world) and the ToF camera on its
+robot (lagless.systems.pointcloud.tof): the contacts have the stiffness and friction configured, and
 the depth maps show the scene with the defects of a ToF camera."""
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import pytest
 
 from lagless.control import CartesianController, CartesianGains
 from lagless.errors import ConfigError
-from lagless.sensors.tof import ToFCamera, ToFParams
+from lagless.systems.pointcloud.tof import ToFCamera, ToFParams
+from lagless.systems.pointcloud.world import BOOK_TOP, BookPlankParams, build_book_plank_world, surface_height
 from lagless.world import World
-from lagless.world.book_plank import BOOK_TOP, BookPlankParams, build_book_plank_world, surface_height
 
 RADIUS = 0.01
 

@@ -8,11 +8,11 @@ import pytest
 
 from lagless.codecs.stream import DepthStreamEncoder
 from lagless.errors import LaglessError
-from lagless.estimation.deprojection import RigidTransform
 from lagless.messages import ModelUpdate, Packet
-from lagless.models.cloud import CloudFeedback, cloud_update, properties_update
-from lagless.models.point_cloud import ProcessTreeBuilder, build_tree
-from lagless.rendering.cloud_proxy import CloudProxyParams
+from lagless.systems.pointcloud.cloud_feedback import CloudFeedback, cloud_update, properties_update
+from lagless.systems.pointcloud.cloud_model import ProcessTreeBuilder, build_tree
+from lagless.systems.pointcloud.deprojection import RigidTransform
+from lagless.systems.pointcloud.proxy import CloudProxyParams
 from lagless.worker import NodeWorker
 
 INTRINSICS = (100.0, 100.0, 39.5, 29.5)  # fx, fy, cx, cy [px] of an 80 x 60 map

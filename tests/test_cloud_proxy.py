@@ -15,17 +15,10 @@ from scipy.spatial import cKDTree
 
 from lagless.datasets import MissingData, data_file
 from lagless.errors import ConfigError
-from lagless.models import CloudModel
-from lagless.models.point_cloud import build_tree
 from lagless.pointcloud_io import read_pcd
-from lagless.rendering import (
-    CloudProxy,
-    CloudProxyParams,
-    ContactState,
-    classify_reference,
-    render_reference,
-)
-from lagless.rendering.cloud_proxy import SETTLE
+from lagless.systems.pointcloud.cloud_model import CloudModel, build_tree
+from lagless.systems.pointcloud.proxy import SETTLE, CloudProxy, CloudProxyParams, ContactState
+from lagless.systems.pointcloud.proxy_reference import classify_reference, render_reference
 
 DEFAULT = CloudProxyParams()
 

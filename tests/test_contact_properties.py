@@ -1,4 +1,4 @@
-"""Tests of lagless.estimation.contact_properties: least-squares stiffness and friction
+"""Tests of lagless.systems.pointcloud.contact_properties: least-squares stiffness and friction
 estimation (Sec. III-E.2 of the point-cloud paper, eqs. (5)-(7))."""
 
 from __future__ import annotations
@@ -12,15 +12,16 @@ from hypothesis import strategies as st
 
 from lagless.config import apply_overrides
 from lagless.errors import ConfigError
-from lagless.estimation import (
+from lagless.systems.pointcloud.contact_properties import (
+    DEPTH_METHODS,
     ContactPropertyEstimator,
     ContactPropertyParams,
     FrictionEstimator,
     StiffnessEstimator,
+    contact_depth,
     decompose_force,
     penetration_depth,
 )
-from lagless.estimation.contact_properties import DEPTH_METHODS, contact_depth
 
 
 def _frame(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -18,7 +18,9 @@ from scipy import ndimage
 
 from lagless.datasets import MissingData, data_file
 from lagless.errors import ConfigError, DecodeError
-from lagless.estimation.deprojection import (
+from lagless.estimation.png import decode_png, read_png
+from lagless.sensors.camera import StereoCameraModel
+from lagless.systems.pointcloud.deprojection import (
     RigidTransform,
     ToFIntrinsics,
     camera_to_world,
@@ -27,7 +29,7 @@ from lagless.estimation.deprojection import (
     project,
     valid_mask,
 )
-from lagless.estimation.depth_filters import (
+from lagless.systems.pointcloud.depth_filters import (
     INPAINT_KERNEL_A,
     INPAINT_KERNEL_B,
     DepthPrefilter,
@@ -38,8 +40,6 @@ from lagless.estimation.depth_filters import (
     median5,
     prefilter,
 )
-from lagless.estimation.png import decode_png, read_png
-from lagless.sensors.camera import StereoCameraModel
 
 SMALL = ToFIntrinsics(width=160, height=120, fx=140.0, fy=140.0, cx=79.5, cy=59.5)
 PRIMESENSE = ToFIntrinsics(width=640, height=480, fx=525.0, fy=525.0, cx=319.5, cy=239.5, max_range=10.0)

@@ -1,16 +1,16 @@
-"""Tests of the depth-map cleaning (lagless.estimation.self_filter) and of the local surface
-fit (lagless.estimation.local_surface) that the point-cloud remote side uses."""
+"""Tests of the depth-map cleaning (lagless.systems.pointcloud.self_filter) and of the local surface
+fit (lagless.systems.pointcloud.local_surface) that the point-cloud remote side uses."""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 
-from lagless.estimation.local_surface import surface_at
-from lagless.estimation.self_filter import Pinhole, RobotShape, without_edges, without_robot
-from lagless.models.point_cloud import CloudModel
-from lagless.sensors.tof import ToFCamera, ToFParams
-from lagless.world.book_plank import build_book_plank_world
+from lagless.systems.pointcloud.cloud_model import CloudModel
+from lagless.systems.pointcloud.local_surface import surface_at
+from lagless.systems.pointcloud.self_filter import Pinhole, RobotShape, without_edges, without_robot
+from lagless.systems.pointcloud.tof import ToFCamera, ToFParams
+from lagless.systems.pointcloud.world import build_book_plank_world
 
 
 def test_edges_go_and_flat_surfaces_stay() -> None:

@@ -1,4 +1,4 @@
-"""The ToF geometry pipeline (lagless.estimation.tof_geometry) gives the same maps in its
+"""The ToF geometry pipeline (lagless.systems.pointcloud.geometry) gives the same maps in its
 worker process as in this one, one frame later, and sends only what its rules allow; its
 centred prefilter keeps the surface where the robot's own hole is."""
 
@@ -14,13 +14,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lagless.control import CartesianController, CartesianGains
-from lagless.estimation.depth_filters import median5
-from lagless.estimation.self_filter import Pinhole, RobotShape
-from lagless.estimation.tof_geometry import GeometryPipeline, GeometryWorker, centred_median, robot_silhouette
-from lagless.models.cloud import CloudFrame, cloud_points
-from lagless.remote_cloud import CloudRemoteParams, geometry_settings
-from lagless.sensors.tof import ToFCamera, ToFParams
-from lagless.world.book_plank import BOOK_TOP, build_book_plank_world
+from lagless.systems.pointcloud.cloud_feedback import CloudFrame, cloud_points
+from lagless.systems.pointcloud.depth_filters import median5
+from lagless.systems.pointcloud.geometry import (
+    GeometryPipeline,
+    GeometryWorker,
+    centred_median,
+    robot_silhouette,
+)
+from lagless.systems.pointcloud.remote import CloudRemoteParams, geometry_settings
+from lagless.systems.pointcloud.self_filter import Pinhole, RobotShape
+from lagless.systems.pointcloud.tof import ToFCamera, ToFParams
+from lagless.systems.pointcloud.world import BOOK_TOP, build_book_plank_world
 
 
 def _frames(worker: bool) -> list[np.ndarray | None]:

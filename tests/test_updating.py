@@ -1,6 +1,6 @@
-"""Tests of lagless.updating (Sec. III-F of the point-cloud paper: eqs. (4), (8), (9) and the
-500 ms parameter blend) and of lagless.rendering.force_protection (Sec. IV: eq. (13) and the
-model shift)."""
+"""Tests of the point-cloud system's update controllers (Sec. III-F of the point-cloud paper:
+eqs. (4), (8), (9) and the 500 ms parameter blend) and of its force protection (Sec. IV:
+eq. (13) and the model shift)."""
 
 from __future__ import annotations
 
@@ -12,20 +12,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lagless.errors import ConfigError
-from lagless.rendering import (
+from lagless.systems.pointcloud.blend import ParameterBlend, Properties
+from lagless.systems.pointcloud.force_protection import (
     ModelShift,
     ModelShiftParams,
     position_error_case,
     protect_velocity,
 )
-from lagless.updating import (
-    GeometryRateLimiter,
-    JndTrigger,
-    ParameterBlend,
-    Properties,
-    geometry_rate_hz,
-    transmission_mode,
-)
+from lagless.systems.pointcloud.jnd import JndTrigger
+from lagless.systems.pointcloud.transmission import GeometryRateLimiter, geometry_rate_hz, transmission_mode
 
 # --- eq. (9): the JND trigger -------------------------------------------------------------
 

@@ -8,7 +8,7 @@ import pytest
 from lagless.clock import TICK
 from lagless.config import apply_overrides
 from lagless.scenarios import get_scenario
-from lagless.scenarios.xu_report import stable_model_mask
+from lagless.systems.pointcloud.report import stable_model_mask
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +111,7 @@ def test_a_lossy_link_loses_geometry_frames_but_nothing_breaks():
 
 
 def test_reproduce_writes_the_figures_and_the_paper_table(tmp_path):
-    from lagless.report.reproduce_xu import XU_FIGURES, reproduce_xu
+    from lagless.systems.pointcloud.reproduce import XU_FIGURES, reproduce_xu
 
     summary = reproduce_xu(tmp_path, overrides=["duration=2", "wave_comparison=false"])
     text = summary.read_text()

@@ -11,7 +11,12 @@ from hypothesis.extra.numpy import arrays
 
 from lagless.codecs.deadband import DeadbandCoder, deadband_exceeded
 from lagless.config import apply_overrides, describe
-from lagless.control.wave import (
+from lagless.errors import ConfigError, DecodeError
+from lagless.messages import decode, encode, message_types
+from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, get_scenario
+from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
+from lagless.systems.pointcloud.wave_sides import WaveBackward, WaveForward
+from lagless.systems.pointcloud.wave_variables import (
     WaveFilter,
     master_port,
     slave_pd_port,
@@ -20,11 +25,6 @@ from lagless.control.wave import (
     wave_encode,
     wave_power,
 )
-from lagless.errors import ConfigError, DecodeError
-from lagless.messages import decode, encode, message_types
-from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, get_scenario
-from lagless.scenarios.xu_wave import XuWaveConfig
-from lagless.scenarios.xu_wave_sides import WaveBackward, WaveForward
 
 SCENARIO = get_scenario("xu_wave")
 

@@ -11,11 +11,12 @@ one-hypothesis-at-a-time loop
 (:func:`~lagless.estimation.ransac_reference.fit_plane_reference`), one estimator step with
 and without a camera frame, one plane-proxy render tick, and the scenario's real-time
 factor. The frames are disparity images of the curved-surface scene, the arm touching it.
-The third (:mod:`lagless.bench.codecs`) measures the depth-map codecs of the point-cloud
+The third (:mod:`lagless.systems.pointcloud.bench_codecs`) measures the depth-map codecs of the point-cloud
 MMT paper on real depth frames (160 x 120 8-bit as in the paper, and full-size 16-bit),
-beside lossless H.264; the fourth (:mod:`lagless.bench.cloud`) the point-cloud proxy's
-render tick on a 19,200-point cloud beside a brute-force oracle, and the KD-tree rebuild;
-the fifth (:mod:`lagless.bench.xu`) the real-time factor of ``xu_exploration``; the sixth
+beside lossless H.264; the fourth (:mod:`lagless.systems.pointcloud.bench_proxy`) the
+point-cloud proxy's render tick on a 19,200-point cloud beside a brute-force oracle, and
+the KD-tree rebuild; the fifth (:mod:`lagless.systems.pointcloud.bench_exploration`) the
+real-time factor of ``xu_exploration``; the sixth
 (:mod:`lagless.systems.space.bench_propagation`) the space paper's propagated model per
 2 ms sample at round-trip delays of 0.5, 2 and 10 s beside the straightforward
 propagation, and (:mod:`lagless.systems.space.bench_catching`) the real-time factor of a
@@ -33,12 +34,12 @@ from typing import Any
 from rich.console import Console
 
 from lagless.bench.auth import auth_rows, print_auth
-from lagless.bench.cloud import cloud_rendering, print_cloud
-from lagless.bench.codecs import depth_codecs, print_codecs
 from lagless.bench.direct import codec_rows, direct_rows, link_row
 from lagless.bench.planar import planar_mmt
 from lagless.bench.tables import print_direct, print_planar
-from lagless.bench.xu import print_xu, xu_runs
+from lagless.systems.pointcloud.bench_codecs import depth_codecs, print_codecs
+from lagless.systems.pointcloud.bench_exploration import print_xu, xu_runs
+from lagless.systems.pointcloud.bench_proxy import cloud_rendering, print_cloud
 from lagless.systems.space.bench_catching import catching_runs, print_catching
 from lagless.systems.space.bench_propagation import print_space, propagation_rows
 

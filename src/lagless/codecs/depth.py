@@ -15,9 +15,9 @@ not an intact encoded image raise :class:`~lagless.errors.DecodeError` from :fun
 never another exception and never a wrong image.
 
 The default codec (``codec=None``) is the smallest that encodes a 160x120 8-bit map in under
-2 ms (p99). Measured with ``lagless.bench.codecs.depth_codecs(5)`` on the development machine
-(2 shared x86 cores, another job running), over the 9 real frames of the shared recordings
-(:mod:`.frames`), one call each, 900 calls per codec:
+2 ms (p99). Measured with ``lagless.systems.pointcloud.bench_codecs.depth_codecs(5)`` on
+the development machine (2 shared x86 cores, another job running), over the 9 real frames of the shared
+recordings (:mod:`.frames`), one call each, 900 calls per codec:
 
 ============= ========== ================== ================== ===============
 codec         bytes mean encode p50 / p99   decode p50 / p99   640x480 16-bit

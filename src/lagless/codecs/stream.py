@@ -148,7 +148,7 @@ class DepthStreamEncoder:
 
     A frame of another size or sample type than the one before starts a new group.
 
-    Measured (``lagless.bench.codecs``, the 5 Redwood frames looped to 40, bytes a packet):
+    Measured (``lagless.systems.pointcloud.bench_codecs``, the 5 Redwood frames looped to 40, bytes a packet):
     160x120 8-bit maps ``h264`` 2,790 (I 2,926, P 2,775), ``pred-zstd`` 3,904, ``rvl`` 8,268;
     640x480 16-bit ``pred-zstd`` 51,507, ``h264`` 90,350 (its byte planes), ``rvl`` 163,182;
     160x120 16-bit (the Redwood frames subsampled) ``pred-zstd`` 5,579, ``h264`` 7,917. Hence

@@ -5,16 +5,6 @@ The sources of Sec. III of the vision-augmented MMT paper (:mod:`.sources`,
 hierarchical selection of Sec. IV that combines them (:mod:`.selector`).
 """
 
-from lagless.estimation.contact_properties import (
-    ContactProperties,
-    ContactPropertyEstimator,
-    ContactPropertyParams,
-    FrictionEstimator,
-    PropertyEstimate,
-    StiffnessEstimator,
-    decompose_force,
-    penetration_depth,
-)
 from lagless.estimation.ransac import DegenerateInput, PlaneFit, fit_plane
 from lagless.estimation.ransac_reference import fit_plane_reference
 from lagless.estimation.selector import (
@@ -39,66 +29,21 @@ from lagless.estimation.vision_worker import VisionWorker
 __all__ = [
     "NO_ESTIMATE",
     "ContactBuffer",
-    "ContactProperties",
-    "ContactPropertyEstimator",
-    "ContactPropertyParams",
     "DegenerateInput",
     "Frame",
-    "FrictionEstimator",
     "HistorySource",
     "PlaneEstimate",
     "PlaneEstimator",
     "PlaneEstimatorParams",
     "PlaneFit",
-    "PropertyEstimate",
     "Selection",
     "SourceEstimate",
-    "StiffnessEstimator",
     "VisionFrame",
     "VisionPlaneSource",
     "VisionWorker",
     "contact_position",
-    "decompose_force",
     "fit_plane",
     "fit_plane_reference",
     "force_normal",
-    "penetration_depth",
     "select",
-]
-
-# ToF depth-map prefiltering and deprojection (Sec. III-C/D of the point-cloud paper)
-from lagless.estimation.deprojection import (
-    RigidTransform,
-    ToFIntrinsics,
-    camera_to_world,
-    deproject,
-    deproject_pixels,
-    project,
-)
-from lagless.estimation.depth_filters import (
-    DepthPrefilter,
-    PrefilterResult,
-    TemporalAverage,
-    frames_for_rate,
-    geometry_update_rate,
-    inpaint,
-    median5,
-    prefilter,
-)
-
-__all__ += [
-    "DepthPrefilter",
-    "PrefilterResult",
-    "RigidTransform",
-    "TemporalAverage",
-    "ToFIntrinsics",
-    "camera_to_world",
-    "deproject",
-    "deproject_pixels",
-    "frames_for_rate",
-    "geometry_update_rate",
-    "inpaint",
-    "median5",
-    "prefilter",
-    "project",
 ]

@@ -81,7 +81,8 @@ def _direct() -> LiveScenario:
 
 
 def _xu() -> LiveScenario:
-    from lagless.scenarios import xu_report, xu_sides
+    from lagless.systems.pointcloud import report as xu_report
+    from lagless.systems.pointcloud import sides as xu_sides
 
     return LiveScenario(
         name="xu_exploration",

@@ -213,7 +213,7 @@ def reproduce_willaert(
 
 
 def _reproduce_xu(*args: object, **kwargs: object) -> Path:
-    from lagless.report.reproduce_xu import reproduce_xu  # its codecs load only when asked for
+    from lagless.systems.pointcloud.reproduce import reproduce_xu  # its codecs load only when asked for
 
     return reproduce_xu(*args, **kwargs)  # type: ignore[arg-type]
 

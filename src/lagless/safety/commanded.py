@@ -1,7 +1,7 @@
 """The safety layer for a remote side that keeps its own control step.
 
 A model-mediated remote side does more with a command than track it: the point-cloud side
-(:class:`~lagless.remote_cloud.CloudRemoteSide`) protects against over-pressing (eq. (13)
+(:class:`~lagless.systems.pointcloud.remote.CloudRemoteSide`) protects against over-pressing (eq. (13)
 of the point-cloud paper), estimates k from the commanded position and compares the
 master's force with the slave's. :class:`SafeCommandedSide` leaves that step in place and
 stands between the side and its link, and between the side and its drives:

@@ -6,8 +6,8 @@ from lagless.errors import ConfigError
 from lagless.scenarios.base import NONDETERMINISTIC_METRICS, STANDARD_METRICS, ProgressFn, Scenario
 from lagless.scenarios.direct import DirectScenario
 from lagless.scenarios.willaert import WillaertBilateral, WillaertEstimator
-from lagless.scenarios.xu import XuExploration
-from lagless.scenarios.xu_wave import XuWave
+from lagless.systems.pointcloud.exploration import XuExploration
+from lagless.systems.pointcloud.wave_comparator import XuWave
 from lagless.systems.space.catching import SpaceCatching
 from lagless.systems.space.contact import SpaceContact
 

@@ -8,7 +8,7 @@ off the x axis (from the +x side), aimed at a point ``cross_min``-``cross_max`` 
 or right of the robot's home (the gripper has to move there: at home it would meet the pod
 off the middle of its face, a hit, or miss it), a little turned (``yaw_spread``) and
 spinning (``spin_std``), as a person pushes it. The simulated operator
-(:class:`lagless.operators.InterceptingOperator`) watches the display in the chosen mode and
+(:class:`lagless.systems.space.interceptor.InterceptingOperator`) watches the display in the chosen mode and
 moves the gripper to intercept. The world judges the first contact: a catch (the latch
 engaged), else a hit. A trial ends at a catch (plus ``after_catch``), when the pod has
 passed the robot, or at its time limit; one without a catch or a contact is a miss. As in

@@ -4,7 +4,7 @@ Like :mod:`lagless.remote`, it runs in two steps around each physics step:
 
 * :meth:`PodRemoteSide.control`, before it: take the newest operator command and set the
   robot's servo target (the robot is position-controlled in world coordinates, Sec.
-  III-C.4: the servo is the world's, :class:`lagless.world.PodWorld`);
+  III-C.4: the servo is the world's, :class:`lagless.systems.space.world.PodWorld`);
 * :meth:`PodRemoteSide.sense`, after it: read the overhead fiducial tracker (about 30 Hz,
   Sec. III-C) and send each pose it reports as a :class:`PodPose`, and the robot's own
   state (:class:`~lagless.messages.RobotState`) at the state rate.

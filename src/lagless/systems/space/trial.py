@@ -12,7 +12,7 @@ the results of one process.
 
 Frames: world (the test-bed's), x right, y into the test-bed, z up; the robot's home is the
 end effector's home. The device maps to the robot as ``robot = home + scale · device``, on
-both sides. The pod is launched (an impulse, :meth:`lagless.world.PodWorld.push`) at
+both sides. The pod is launched (an impulse, :meth:`lagless.systems.space.world.PodWorld.push`) at
 ``launch_time`` from rest.
 
 :func:`replay_predictions` runs an estimator and a propagator on the poses the local side

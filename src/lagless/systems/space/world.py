@@ -671,11 +671,8 @@ def build_pod_world(
     """
     if rng is None:
         rng = np.random.default_rng(0)
-    xml = (
-        resources.files("lagless.systems.space")
-        .joinpath("scenes/air_bearing_pod.xml")
-        .read_text(encoding="utf-8")
-    )
+    scene = resources.files("lagless.systems.space").joinpath("scenes/air_bearing_pod.xml")
+    xml = scene.read_text(encoding="utf-8")
     spec = mujoco.MjSpec.from_string(xml)
     spec.option.timestep = TICK
     other = "pad" if params.effector == "gripper" else "gripper"

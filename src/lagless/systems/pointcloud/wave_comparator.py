@@ -8,11 +8,11 @@ computed wave variables in both directions. The paper reports 245 packets/s for 
 30 ms round trip in [42]) against 103 packets/s for its point-cloud MMT.
 
 The task is that of ``xu_exploration``: the simulated operator (:class:`ContourOperator`)
-follows :func:`~lagless.scenarios.xu_plan.exploration_plan` on an Omega.6 mapped onto the
+follows :func:`~lagless.systems.pointcloud.plan.exploration_plan` on an Omega.6 mapped onto the
 book-and-plank scene by ``MAP_ORIGIN`` and ``POSITION_SCALE``: it presses on the book at A,
 slides over the book's edge onto the sloped plank, holds, and leaves at B. The sides are in
-:mod:`lagless.scenarios.xu_wave_sides`; the result (metrics, figures) in
-:mod:`lagless.scenarios.xu_wave_report`.
+:mod:`lagless.systems.pointcloud.wave_sides`; the result (metrics, figures) in
+:mod:`lagless.systems.pointcloud.wave_report`.
 
 Choices (measured on this task at 1 s round trip; see ``lagless params xu_wave``):
 
@@ -49,7 +49,6 @@ from lagless.clock import TICK, Scheduler, ticks_for
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.config import check, group, param
 from lagless.control import CartesianController, CartesianGains
-from lagless.control.wave import WaveFilter
 from lagless.errors import ConfigError
 from lagless.link import SimulatedLink
 from lagless.operators import DEVICE_PRESETS, ContourOperator, HapticDevice, OperatorParams, device_preset
@@ -57,12 +56,13 @@ from lagless.recorder import Recorder
 from lagless.results import RunResult
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import OperatorLoop
-from lagless.scenarios.xu_plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
-from lagless.scenarios.xu_wave_report import xu_wave_result
-from lagless.scenarios.xu_wave_sides import WAVE_FORCES, WaveLocalSide, WaveMaster, WaveRemoteSide
 from lagless.sensors import Encoders, ForceSensor
+from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
+from lagless.systems.pointcloud.wave_report import xu_wave_result
+from lagless.systems.pointcloud.wave_sides import WAVE_FORCES, WaveLocalSide, WaveMaster, WaveRemoteSide
+from lagless.systems.pointcloud.wave_variables import WaveFilter
+from lagless.systems.pointcloud.world import BookPlankParams, build_book_plank_world
 from lagless.world import World
-from lagless.world.book_plank import BookPlankParams, build_book_plank_world
 
 __all__ = ["XuWave", "XuWaveConfig"]
 

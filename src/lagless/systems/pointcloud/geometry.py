@@ -5,20 +5,20 @@ MMT paper): from ToF frames to the depth maps the local side models the objects 
 to send when one is due:
 
 1. the robot's own pixels and the flying pixels at depth edges are removed
-   (:mod:`lagless.estimation.self_filter`); with ``prefilter = "centred"`` (our default) also
+   (:mod:`lagless.systems.pointcloud.self_filter`); with ``prefilter = "centred"`` (our default) also
    every pixel whose ray passes the robot's known shape (:func:`robot_silhouette`);
 2. the 5x5 median and the temporal average over N = round(50 / r) frames, r the geometry
    rate of eq. (4) for the tool's speed; our addition: the average restarts once the camera
    (which rides on the robot) has moved ``average_motion``, since frames from different
    places do not average per pixel;
-3. at the rate r (:class:`lagless.updating.GeometryRateLimiter`), the inpainted map,
+3. at the rate r (:class:`lagless.systems.pointcloud.transmission.GeometryRateLimiter`), the inpainted map,
    quantised to ``depth_scale`` steps (uint16, 0 = invalid), with the camera's pose; our
    addition: a map averaged over fewer frames than the one sent last, from within
    ``new_view`` of where that one was taken, is not sent (it would replace a better model).
 
 The prefilter, ``prefilter``:
 
-* ``"paper"`` (:class:`lagless.estimation.DepthPrefilter`): the 5x5 median of the valid pixels
+* ``"paper"`` (:class:`.depth_filters.DepthPrefilter`): the 5x5 median of the valid pixels
   of each window, which also fills an invalid pixel from its valid neighbours;
 * ``"centred"`` (our default, :class:`CentredPrefilter`): the robot's silhouette removed as
   well, and the median of a window centred on the pixel and wholly valid (5x5, else 3x3,
@@ -47,14 +47,20 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy import ndimage
 
 from lagless.errors import ConfigError
-from lagless.estimation.deprojection import RigidTransform, ToFIntrinsics
-from lagless.estimation.depth_filters import (
+from lagless.sensors.raycast import POSES, PosedScene
+from lagless.systems.pointcloud.deprojection import RigidTransform, ToFIntrinsics
+from lagless.systems.pointcloud.depth_filters import (
     DepthPrefilter,
 )
-from lagless.estimation.self_filter import Pinhole, RobotShape, robot_box, without_edges, without_robot
-from lagless.sensors.raycast import POSES, PosedScene
-from lagless.sensors.tof import ToFCamera, ToFParams
-from lagless.updating.mode import GeometryRateLimiter
+from lagless.systems.pointcloud.self_filter import (
+    Pinhole,
+    RobotShape,
+    robot_box,
+    without_edges,
+    without_robot,
+)
+from lagless.systems.pointcloud.tof import ToFCamera, ToFParams
+from lagless.systems.pointcloud.transmission import GeometryRateLimiter
 from lagless.worker import NodeWorker
 
 __all__ = [
@@ -142,7 +148,7 @@ def centred_median(depth: FloatArray) -> FloatArray:
     5x5 where all 25 pixels are valid, else 3x3 where all 9 are, else the pixel's own depth;
     invalid pixels stay invalid (NaN) and beyond the image border nothing is valid.
 
-    Unlike :func:`lagless.estimation.median5` (the median of the valid pixels of a window,
+    Unlike :func:`.depth_filters.median5` (the median of the valid pixels of a window,
     which fills holes), a window here is never cut, so on a tilted surface, whose depth
     ramps across the image, the median stays the depth at its centre."""
     d = np.asarray(depth, dtype=float)
@@ -166,7 +172,7 @@ def centred_median(depth: FloatArray) -> FloatArray:
 class CentredPrefilter(DepthPrefilter):
     """The prefilter chain of Sec. III-C with :func:`centred_median` in place of the 5x5
     median: median → temporal average over N = round(50 / r) frames → inpainting of eq. (1);
-    everything but the median is :class:`lagless.estimation.DepthPrefilter`'s."""
+    everything but the median is :class:`lagless.systems.pointcloud.depth_filters.DepthPrefilter`'s."""
 
     @staticmethod
     def median(depth: np.ndarray) -> np.ndarray:

@@ -73,7 +73,8 @@ class BookPlankParams:
 
 def build_book_plank_world(params: BookPlankParams = BookPlankParams()) -> World:
     """The book-and-plank scene with ``params`` set, compiled, as a :class:`World`."""
-    xml = resources.files("lagless.world").joinpath("scenes/book_and_plank.xml").read_text(encoding="utf-8")
+    scene = resources.files("lagless.systems.pointcloud").joinpath("scenes/book_and_plank.xml")
+    xml = scene.read_text(encoding="utf-8")
     spec = mujoco.MjSpec.from_string(xml)
     spec.option.timestep = TICK
     frame = spec.body("plank_frame")

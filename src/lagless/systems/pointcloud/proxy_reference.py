@@ -1,11 +1,11 @@
 """The point-cloud proxy of Sec. III-G written plainly: the oracle of the fast one.
 
 :func:`render_reference` does one tick of the same algorithm as
-:meth:`~lagless.rendering.CloudProxy.render` (see :mod:`lagless.rendering.cloud_proxy`
+:meth:`~lagless.systems.pointcloud.proxy.CloudProxy.render` (see :mod:`lagless.systems.pointcloud.proxy`
 for the algorithm and its decisions) the straightforward way: before every move it
 computes the distance from the proxy to every point of the cloud, with no KD-tree and no
 cache, and it works on NumPy 3-vectors throughout. It is a pure function of the previous
-proxy position, so a test can run it beside a :class:`~lagless.rendering.CloudProxy`
+proxy position, so a test can run it beside a :class:`~lagless.systems.pointcloud.proxy.CloudProxy`
 tick by tick, and ``lagless bench`` measures it beside the fast path.
 """
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from lagless.rendering.cloud_proxy import SETTLE, CloudProxyParams, CloudRenderState, ContactState
+from lagless.systems.pointcloud.proxy import SETTLE, CloudProxyParams, CloudRenderState, ContactState
 
 __all__ = ["classify_reference", "render_reference"]
 

@@ -17,7 +17,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from lagless.models.point_cloud import CloudSnapshot
+from lagless.systems.pointcloud.cloud_model import CloudSnapshot
 
 __all__ = ["NormalMethod", "plane_through", "surface_at"]
 

@@ -11,10 +11,10 @@ from lagless.clock import TICK
 from lagless.config import as_dict
 from lagless.metrics import operator_port_metrics, rms
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult, narrowed
-from lagless.world.book_plank import OBJECTS, book_edge
+from lagless.systems.pointcloud.world import OBJECTS, book_edge
 
 if TYPE_CHECKING:
-    from lagless.scenarios.xu import XuConfig
+    from lagless.systems.pointcloud.exploration import XuConfig
 
 __all__ = ["stable_model_mask", "xu_joint_metrics", "xu_local_metrics", "xu_remote_metrics", "xu_result"]
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from lagless.operators import Waypoint
-from lagless.world.book_plank import BookPlankParams, surface_height
+from lagless.systems.pointcloud.world import BookPlankParams, surface_height
 
 __all__ = ["MAP_ORIGIN", "POINT_A", "POINT_B", "POSITION_SCALE", "exploration_plan", "to_device"]
 

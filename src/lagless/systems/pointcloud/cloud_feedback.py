@@ -30,13 +30,13 @@ import numpy.typing as npt
 
 from lagless.codecs.stream import DepthStreamDecoder
 from lagless.errors import DecodeError, LaglessError
-from lagless.estimation.deprojection import RigidTransform, ToFIntrinsics, deproject
 from lagless.messages import Message, ModelUpdate, OperatorCommand, Packet
-from lagless.models.point_cloud import CloudModel, ProcessTreeBuilder
 from lagless.operators.device import HapticDevice
 from lagless.priority import background_thread
-from lagless.rendering.cloud_proxy import CloudProxy, CloudProxyParams, CloudRenderState
-from lagless.updating.blend import ParameterBlend
+from lagless.systems.pointcloud.blend import ParameterBlend
+from lagless.systems.pointcloud.cloud_model import CloudModel, ProcessTreeBuilder
+from lagless.systems.pointcloud.deprojection import RigidTransform, ToFIntrinsics, deproject
+from lagless.systems.pointcloud.proxy import CloudProxy, CloudProxyParams, CloudRenderState
 
 __all__ = [
     "CLOUD_MODEL",
@@ -133,7 +133,8 @@ class CloudFeedback:
     Live runs keep both off the haptic path: a decoding thread decodes the depth frames in
     their order (a P-frame needs its reference) and deprojects them, and the model's own
     thread has the tree built in a worker process and swaps it in
-    (:class:`~lagless.models.CloudModel`, :class:`~lagless.models.point_cloud.ProcessTreeBuilder`); call
+    (:class:`~lagless.systems.pointcloud.cloud_model.CloudModel`,
+    :class:`~lagless.systems.pointcloud.cloud_model.ProcessTreeBuilder`); call
     :meth:`close` at the end to stop them. Malformed or undecodable updates are counted in
     :attr:`rejected` and ignored.
     """

@@ -7,7 +7,7 @@
   Object 1, a hardcover book, lies flat on a hard base; object 2, a plank with a rougher top,
   slopes down away from the book and rests on foam blocks. The two tops meet at the book's
   far edge (x = book_x + book_length / 2), at the same height. Each object's contact
-  stiffness, damping and friction are set by lagless.world.book_plank.build_book_plank_world
+  stiffness, damping and friction are set by lagless.systems.pointcloud.world.build_book_plank_world
   from BookPlankParams (the values below are placeholders); the geometry below is the scene.
 
   Contacts: only the tool sphere collides, and only with the two tops (contype/conaffinity).

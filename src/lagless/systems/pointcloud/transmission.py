@@ -59,7 +59,7 @@ def geometry_rate_hz(slave_speed: float) -> float:
     A NaN speed gives the lowest rate, 2 Hz (our choice).
 
     The same rate is also defined as ``geometry_update_rate`` in
-    ``lagless.estimation.depth_filters``; the two are to be merged.
+    ``lagless.systems.pointcloud.depth_filters``; the two are to be merged.
     """
     v_cm_per_s = abs(float(slave_speed)) * 100.0  # m/s -> cm/s, as eq. (4) takes it
     if math.isnan(v_cm_per_s):

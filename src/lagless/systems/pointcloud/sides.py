@@ -1,14 +1,14 @@
 """The two halves of ``xu_exploration``: the robot site and the operator's site.
 
-The simulated run (:class:`~lagless.scenarios.xu.XuExploration`) composes both over a
+The simulated run (:class:`~lagless.systems.pointcloud.exploration.XuExploration`) composes both over a
 simulated link; a live run (``lagless serve remote|local xu_exploration``) builds one of
 them on each machine, over Zenoh. Each records its own series, counters included (the
-metrics come from the series only: :mod:`lagless.scenarios.xu_report`).
+metrics come from the series only: :mod:`lagless.systems.pointcloud.report`).
 
 * :class:`XuRemoteHalf`: the book-and-plank world, the robot's force sensor, encoders and
-  ToF camera, the geometry pipeline and :class:`~lagless.remote_cloud.CloudRemoteSide`.
+  ToF camera, the geometry pipeline and :class:`~lagless.systems.pointcloud.remote.CloudRemoteSide`.
 * :class:`XuLocalHalf`: the contour-following operator (Fig. 11), the haptic device and the
-  local side with :class:`~lagless.models.cloud.CloudFeedback`. In a live run
+  local side with :class:`~lagless.systems.pointcloud.cloud_feedback.CloudFeedback`. In a live run
   (``live=True``) the cloud's decoding, deprojection and KD-tree build run in threads off
   the haptic loop, and the new tree is swapped in when it is complete.
 """
@@ -24,24 +24,24 @@ import numpy as np
 
 from lagless.clock import TICK, Rate, Scheduler, StepFn
 from lagless.control import CartesianController
-from lagless.estimation.contact_properties import ContactPropertyEstimator
-from lagless.estimation.tof_geometry import GeometryPipeline, GeometryWorker
 from lagless.link import Capabilities, ChannelConfig, Endpoint
 from lagless.local import LocalSide
-from lagless.models.cloud import CloudFeedback
 from lagless.operators import ContourOperator, HapticDevice
 from lagless.operators import device_preset as preset
-from lagless.remote_cloud import CloudRemoteSide, geometry_settings
 from lagless.scenarios.halves import schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
-from lagless.scenarios.xu_plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
 from lagless.sensors import Encoders, ForceSensor
-from lagless.sensors.tof import ToFCamera
+from lagless.systems.pointcloud.cloud_feedback import CloudFeedback
+from lagless.systems.pointcloud.contact_properties import ContactPropertyEstimator
+from lagless.systems.pointcloud.geometry import GeometryPipeline, GeometryWorker
+from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
+from lagless.systems.pointcloud.remote import CloudRemoteSide, geometry_settings
+from lagless.systems.pointcloud.tof import ToFCamera
+from lagless.systems.pointcloud.world import build_book_plank_world
 from lagless.world import World
-from lagless.world.book_plank import build_book_plank_world
 
 if TYPE_CHECKING:
-    from lagless.scenarios.xu import XuConfig
+    from lagless.systems.pointcloud.exploration import XuConfig
 
 __all__ = ["XuLocalHalf", "XuRemoteHalf", "xu_capabilities", "xu_link_configs", "xu_streams"]
 

@@ -1,16 +1,16 @@
 """Scenario ``xu_exploration``: point-cloud model-mediated teleoperation with perception-based
 model updating (Xu et al., the point-cloud MMT paper, Sec. V).
 
-The remote world is the book-and-plank scene (:mod:`lagless.world.book_plank`): a hardcover
+The remote world is the book-and-plank scene (:mod:`lagless.systems.pointcloud.world`): a hardcover
 book flat on a hard base and a rougher plank sloping down on foam, under a Cartesian robot
 with a force/torque sensor and a ToF camera more than 20 cm from its tool. The operator
-follows Fig. 11 (:mod:`lagless.scenarios.xu_plan`): above A in free space, touch A on the
+follows Fig. 11 (:mod:`lagless.systems.pointcloud.plan`): above A in free space, touch A on the
 book, slide across the book and onto the plank, hold, and leave at B; at T_f = T_b = 0.5 s.
 
-* The remote side (:class:`lagless.remote_cloud.CloudRemoteSide`) sends the filtered depth
+* The remote side (:class:`lagless.systems.pointcloud.remote.CloudRemoteSide`) sends the filtered depth
   maps in free space, estimates k and µ in contact and sends them when they change by a JND,
   compensates position errors and protects against over-pressing (Sec. IV).
-* The local side (:class:`lagless.models.cloud.CloudFeedback`) renders the newest point
+* The local side (:class:`lagless.systems.pointcloud.cloud_feedback.CloudFeedback`) renders the newest point
   cloud with the friction-cone proxy at 1 kHz, blending new k and µ in over 500 ms.
 """
 
@@ -22,19 +22,19 @@ from dataclasses import dataclass
 from lagless.codecs import CODECS
 from lagless.config import check, group, param
 from lagless.control import CartesianGains
-from lagless.estimation.contact_properties import ContactPropertyParams
 from lagless.link import SimulatedLink
 from lagless.metrics import link_metrics, timing_metrics
 from lagless.operators import DEVICE_PRESETS, OperatorParams
-from lagless.remote_cloud import CloudRemoteParams
-from lagless.rendering.cloud_proxy import CloudProxyParams
 from lagless.results import MetricValue, RunResult
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.halves import run_halves
-from lagless.scenarios.xu_report import xu_joint_metrics, xu_local_metrics, xu_remote_metrics, xu_result
-from lagless.scenarios.xu_sides import XuLocalHalf, XuRemoteHalf, xu_link_configs, xu_streams
-from lagless.sensors.tof import ToFParams
-from lagless.world.book_plank import BookPlankParams
+from lagless.systems.pointcloud.contact_properties import ContactPropertyParams
+from lagless.systems.pointcloud.proxy import CloudProxyParams
+from lagless.systems.pointcloud.remote import CloudRemoteParams
+from lagless.systems.pointcloud.report import xu_joint_metrics, xu_local_metrics, xu_remote_metrics, xu_result
+from lagless.systems.pointcloud.sides import XuLocalHalf, XuRemoteHalf, xu_link_configs, xu_streams
+from lagless.systems.pointcloud.tof import ToFParams
+from lagless.systems.pointcloud.world import BookPlankParams
 
 __all__ = ["XuConfig", "XuExploration"]
 
@@ -71,7 +71,7 @@ class XuConfig:
     # The proxy's R2 is the tool's radius, so that the model is touched where the tool
     # touches the object; R1 sits the paper's 5 mm inside it. It rests R2 above a plane
     # fitted to the points near it (surface=points: in the band, as published; see
-    # lagless.rendering.cloud_proxy), the surface the remote side estimates k against.
+    # lagless.systems.pointcloud.proxy), the surface the remote side estimates k against.
     proxy: CloudProxyParams = group(CloudProxyParams, r1=0.005, band=0.005, r3=0.02, surface="plane")
     estimator: ContactPropertyParams = group(ContactPropertyParams)
     remote: CloudRemoteParams = group(CloudRemoteParams)

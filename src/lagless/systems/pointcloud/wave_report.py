@@ -17,10 +17,10 @@ from lagless.config import as_dict
 from lagless.link import ChannelStats, SimulatedLink
 from lagless.metrics import energy_generated, link_metrics, port_energy, rms, timing_metrics
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult
-from lagless.scenarios.xu_plan import POSITION_SCALE
+from lagless.systems.pointcloud.plan import POSITION_SCALE
 
 if TYPE_CHECKING:
-    from lagless.scenarios.xu_wave import XuWaveConfig
+    from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
 
 __all__ = ["UNITS", "xu_wave_result"]
 

@@ -27,7 +27,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy import ndimage
 
 from lagless.errors import ConfigError
-from lagless.estimation.deprojection import ToFIntrinsics, valid_mask
+from lagless.systems.pointcloud.deprojection import ToFIntrinsics, valid_mask
 
 __all__ = [
     "INPAINT_KERNEL_A",

@@ -1,11 +1,11 @@
 """The point-cloud rendering rows of ``lagless bench`` (point-cloud paper, Sec. III-G).
 
-One :meth:`~lagless.rendering.CloudProxy.render` tick on a 19,200-point cloud (a
-160 x 120 ToF depth map of a curved surface, deprojected, with 0.5 mm depth noise), the
-HIP sliding along the surface at 0.1 m/s, 2 mm into it, in contact throughout: the
-KD-tree path against the target ``p99 < 150 µs``, beside the brute-force oracle
-(:func:`~lagless.rendering.render_reference`, one tick from the same proxy position) on the
-same ticks. The KD-tree rebuild (:meth:`~lagless.models.CloudModel.rebuild_now`: checks,
+One :meth:`~.proxy.CloudProxy.render` tick on a 19,200-point cloud (a 160 x 120 ToF depth
+map of a curved surface, deprojected, with 0.5 mm depth noise), the HIP sliding along the
+surface at 0.1 m/s, 2 mm into it, in contact throughout: the KD-tree path against the
+target ``p99 < 150 µs``, beside the brute-force oracle
+(:func:`~.proxy_reference.render_reference`, one tick from the same proxy position) on the
+same ticks. The KD-tree rebuild (:meth:`~.cloud_model.CloudModel.rebuild_now`: checks,
 copy, tree) is reported apart: it runs off the haptic path, when new geometry arrives.
 A row with a target carries it under ``target``, with whether it was ``met``.
 """
@@ -21,8 +21,9 @@ from rich.console import Console
 from rich.table import Table
 
 from lagless.bench.timing import percentiles, time_each
-from lagless.models import CloudModel
-from lagless.rendering import CloudProxy, CloudProxyParams, CloudRenderState, ContactState, render_reference
+from lagless.systems.pointcloud.cloud_model import CloudModel
+from lagless.systems.pointcloud.proxy import CloudProxy, CloudProxyParams, CloudRenderState, ContactState
+from lagless.systems.pointcloud.proxy_reference import render_reference
 from lagless.tables import print_table
 
 __all__ = ["CLOUD_HEIGHT", "CLOUD_WIDTH", "SLIDE_DEPTH", "SLIDE_SPEED", "cloud_rendering", "print_cloud"]

@@ -1,7 +1,7 @@
 """The local side's point-cloud model (point-cloud paper, Sec. III-E and III-G).
 
 The remote side sends the environment as a point cloud; the local side renders it
-directly on the points (:class:`~lagless.rendering.CloudProxy`), and the rendering's
+directly on the points (:class:`~lagless.systems.pointcloud.proxy.CloudProxy`), and the rendering's
 neighbour queries go through a KD-tree (:class:`scipy.spatial.cKDTree`).
 
 Building the tree of a 19,200-point cloud takes milliseconds, longer than a 1 ms haptic

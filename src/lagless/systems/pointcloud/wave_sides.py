@@ -2,14 +2,14 @@
 
 The comparator of the point-cloud MMT paper's Table IV, "LCWV - Weber-inspired deadband"
 (its ref. [42], Vittorias et al., World Haptics 2009): direct bilateral teleoperation whose
-link carries wave variables (:mod:`lagless.control.wave`) instead of positions and forces,
-each direction deadband coded (:mod:`lagless.codecs.deadband`) on the wave variable computed
-locally, at the sender, every 1 ms tick; the receiver holds the last value it received.
+link carries wave variables (:mod:`lagless.systems.pointcloud.wave_variables`) instead of
+positions and forces, each direction deadband coded (:mod:`lagless.codecs.deadband`) on the wave variable
+computed locally, at the sender, every 1 ms tick; the receiver holds the last value it received.
 
 * :class:`WaveLocalSide` (master): every tick, takes the newest backward wave, low-pass
-  filters it (:class:`~lagless.control.wave.WaveFilter`) into v_m, computes from the device
-  velocity the force to display and the forward wave u_m, and sends u_m when it leaves the
-  deadband (:class:`WaveForward`).
+  filters it (:class:`~lagless.systems.pointcloud.wave_variables.WaveFilter`) into v_m,
+  computes from the device velocity the force to display and the forward wave u_m, and sends u_m when it
+  leaves the deadband (:class:`WaveForward`).
 * :class:`WaveRemoteSide` (slave): every tick, takes the newest forward wave, filters it into
   u_s, computes the slave's velocity command and force, drives the robot with its Cartesian
   PD controller towards the integrated velocity command, and sends the returning wave v_s
@@ -44,7 +44,13 @@ import numpy as np
 from lagless.clock import TICK, Rate
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.control import CartesianController
-from lagless.control.wave import (
+from lagless.errors import ConfigError, DecodeError
+from lagless.link import Endpoint
+from lagless.local import LocalSide
+from lagless.messages import Packet, Vec3, register_message
+from lagless.operators.device import HapticDevice
+from lagless.sensors import Encoders, ForceSensor
+from lagless.systems.pointcloud.wave_variables import (
     Impedance,
     WaveFilter,
     check_impedance,
@@ -52,12 +58,6 @@ from lagless.control.wave import (
     slave_pd_port,
     slave_port,
 )
-from lagless.errors import ConfigError, DecodeError
-from lagless.link import Endpoint
-from lagless.local import LocalSide
-from lagless.messages import Packet, Vec3, register_message
-from lagless.operators.device import HapticDevice
-from lagless.sensors import Encoders, ForceSensor
 from lagless.world import World
 
 __all__ = ["WAVE_FORCES", "WaveBackward", "WaveForward", "WaveLocalSide", "WaveMaster", "WaveRemoteSide"]
@@ -193,7 +193,7 @@ class WaveRemoteSide:
     world: the simulated world (only its actuators are driven from here); endpoint: this
     side's end of the link; controller: the robot's Cartesian PD controller; force_sensor,
     encoders: the robot's sensors; impedance: wave impedance b [N·s/m]; matching: the damper
-    b_m in parallel at the slave port [N·s/m] (0 or b; see :mod:`lagless.control.wave`);
+    b_m in parallel at the slave port [N·s/m] (0 or b; see :mod:`lagless.systems.pointcloud.wave_variables`);
     coder: the deadband of the backward wave; wave_filter: the filter of the forward wave;
     wave_force: the force F_s of the slave port, ``"controller"`` (the PD force, Niemeyer &
     Slotine's choice: the slave side is then passive by construction) or ``"sensor"`` (minus

@@ -97,7 +97,7 @@ from lagless.config import check, check_range, param
 from lagless.errors import ConfigError
 
 if TYPE_CHECKING:  # lagless.models imports lagless.rendering
-    from lagless.models.point_cloud import CloudModel, CloudSnapshot
+    from lagless.systems.pointcloud.cloud_model import CloudModel, CloudSnapshot
 
 __all__ = ["SETTLE", "SURFACES", "CloudProxy", "CloudProxyParams", "CloudRenderState", "ContactState"]
 

@@ -28,10 +28,10 @@ Our additions, each a parameter with the paper's behaviour one setting away:
 * the force sensor is tared over ``tare_samples`` readings: a tare of one reading keeps its
   noise (0.02 N per axis) as a bias of every later reading, up to 10 % of the friction
   force on the book.
-* the geometry pipeline's ``prefilter`` (:mod:`lagless.estimation.tof_geometry`).
+* the geometry pipeline's ``prefilter`` (:mod:`lagless.systems.pointcloud.geometry`).
 
 It touches the world only through its sensors and actuators; everything it tells the
-local side is a :class:`~lagless.messages.ModelUpdate` (see :mod:`lagless.models.cloud`).
+local side is a :class:`~lagless.messages.ModelUpdate` (see :mod:`lagless.systems.pointcloud.cloud_feedback`).
 """
 
 from __future__ import annotations
@@ -45,24 +45,30 @@ import numpy.typing as npt
 from lagless.codecs.stream import DepthStreamEncoder
 from lagless.config import check, param
 from lagless.control import CartesianController
-from lagless.estimation.contact_properties import ContactPropertyEstimator, contact_depth
-from lagless.estimation.local_surface import surface_at
-from lagless.estimation.self_filter import RobotShape
-from lagless.estimation.tof_geometry import (
+from lagless.link import Endpoint
+from lagless.messages import OperatorCommand
+from lagless.sensors import Encoders, ForceSensor
+from lagless.systems.pointcloud.cloud_feedback import (
+    CloudFrame,
+    cloud_points,
+    cloud_update,
+    properties_update,
+    shift_update,
+)
+from lagless.systems.pointcloud.cloud_model import CloudModel
+from lagless.systems.pointcloud.contact_properties import ContactPropertyEstimator, contact_depth
+from lagless.systems.pointcloud.force_protection import ModelShift, position_error_case, protect_velocity
+from lagless.systems.pointcloud.geometry import (
     PREFILTERS,
     GeometryFrame,
     GeometryPipeline,
     GeometrySettings,
     GeometryWorker,
 )
-from lagless.link import Endpoint
-from lagless.messages import OperatorCommand
-from lagless.models.cloud import CloudFrame, cloud_points, cloud_update, properties_update, shift_update
-from lagless.models.point_cloud import CloudModel
-from lagless.rendering.force_protection import ModelShift, position_error_case, protect_velocity
-from lagless.sensors import Encoders, ForceSensor
-from lagless.sensors.tof import ToFParams
-from lagless.updating.jnd import JndTrigger
+from lagless.systems.pointcloud.jnd import JndTrigger
+from lagless.systems.pointcloud.local_surface import surface_at
+from lagless.systems.pointcloud.self_filter import RobotShape
+from lagless.systems.pointcloud.tof import ToFParams
 from lagless.world import World
 
 __all__ = ["CloudRemoteParams", "CloudRemoteSide", "geometry_settings"]
@@ -364,7 +370,7 @@ class CloudRemoteSide:
 
     def _surface(self) -> tuple[FloatArray, FloatArray] | None:
         """The cloud's outward normal and a surface point near the tool, from the points
-        within ``normal_radius`` of its centre (:func:`lagless.estimation.local_surface.surface_at`);
+        within ``normal_radius`` of its centre (:func:`lagless.systems.pointcloud.local_surface.surface_at`);
         None where the cloud has too few."""
         snapshot = self.cloud.current()
         tree = snapshot.tree
