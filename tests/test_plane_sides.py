@@ -11,7 +11,7 @@ from lagless.estimation import PlaneEstimator
 from lagless.link import ChannelConfig, SimulatedLink
 from lagless.messages import ModelUpdate, TaskCommand
 from lagless.models import parse_plane_update
-from lagless.remote import PlaneRemoteSide
+from lagless.remote_plane import PlaneRemoteSide
 from lagless.sensors import ForceSensor
 from lagless.world import build_curved_world
 

@@ -7,10 +7,8 @@ Read this file second. A remote side runs in steps around each physics step:
 * ``sense``, after the physics step: read the robot's own sensors (joint encoders,
   force/torque sensor) and send them back at the state rate.
 
-:class:`RemoteSide` is the robot site of direct teleoperation (a Cartesian stage tracks the
-operator's position). :class:`PlaneRemoteSide` is that of planar model-mediated
-teleoperation: it also estimates the plane model, sends it back, and executes the task
-against it. Either touches the world only through its sensors and actuators.
+:class:`RemoteSide` is the robot site of direct teleoperation: a Cartesian stage tracks the
+operator's position. It touches the world only through its sensors and actuators.
 """
 
 from __future__ import annotations
@@ -18,16 +16,13 @@ from __future__ import annotations
 import numpy as np
 
 from lagless.clock import Rate
-from lagless.control import ArmForceController, CartesianController
-from lagless.control.hybrid import HybridGains, hybrid_force
-from lagless.estimation import Frame, PlaneEstimator, VisionFrame, VisionWorker
+from lagless.control import CartesianController
 from lagless.link import Endpoint
-from lagless.messages import OperatorCommand, RobotState, TaskCommand
-from lagless.models import plane_update
-from lagless.sensors import Encoders, ForceSensor, StereoCamera
-from lagless.world import ArmWorld, World
+from lagless.messages import OperatorCommand, RobotState
+from lagless.sensors import Encoders, ForceSensor
+from lagless.world import World
 
-__all__ = ["PlaneRemoteSide", "RemoteSide"]
+__all__ = ["RemoteSide"]
 
 
 class RemoteSide:
@@ -99,145 +94,3 @@ class RemoteSide:
                 tuple(self.measured_force.tolist()),  # type: ignore[arg-type]
             )
             self.endpoint.send(state, t + self.world.timestep)
-
-
-class PlaneRemoteSide:
-    """The robot site of planar model-mediated teleoperation (vision-augmented MMT paper).
-
-    Every tick, around the physics step:
-
-    * :meth:`control` takes the newest task and executes it: the hybrid force/position
-      law of eq. (4) against the current model while the operator touches the model,
-      position control otherwise (and for plain :class:`OperatorCommand` positions, in a
-      unilateral setting);
-    * :meth:`capture` (at the stereo rate) exposes a disparity image;
-    * :meth:`sense` reads the encoders and the force sensor, runs the plane estimator
-      (Sec. III-IV) and sends the model at the model rate and the robot state at the state
-      rate.
-
-    Positions on the link are in the task frame: world x/y minus ``origin`` (the tip's
-    position when the device is at its origin), z = 0.
-
-    world: the arm world (only its motors, encoders, force sensor and camera are used)
-    endpoint: this side's end of the link
-    force_sensor: the tip's force sensor
-    camera: the stereo camera (in this process or in a vision worker), or None for no vision
-    estimator: the plane estimator
-    controller: turns a Cartesian force into motor torques
-    gains: the task-execution gains
-    model_rate, state_rate: how often the model and the robot state are sent
-    origin: the task frame's origin, world x/y [m]
-    estimator_rate: how often the estimator runs (default every tick); a camera frame waits
-        for its next run
-    """
-
-    def __init__(
-        self,
-        world: ArmWorld,
-        endpoint: Endpoint,
-        force_sensor: ForceSensor,
-        camera: StereoCamera | VisionWorker | None,
-        estimator: PlaneEstimator,
-        controller: ArmForceController,
-        gains: HybridGains,
-        model_rate: Rate,
-        state_rate: Rate,
-        origin: np.ndarray,
-        estimator_rate: Rate | None = None,
-    ) -> None:
-        self.world = world
-        self.endpoint = endpoint
-        self.force_sensor = force_sensor
-        self.camera = camera
-        self.estimator = estimator
-        self.controller = controller
-        self.kinematics = controller.kinematics
-        self.gains = gains
-        self.model_rate = model_rate
-        self.state_rate = state_rate
-        self.estimator_rate = Rate(1) if estimator_rate is None else estimator_rate
-        self.origin = np.asarray(origin, dtype=float)[:2]
-        self._height = float(world.tip_position()[2])  # the arm's working plane [m]
-        self._newest = -np.inf
-        self.task_position = self.origin.copy()  # x_task, world x/y [m]
-        self.task_force = np.zeros(2)  # F_task [N]
-        self.task_in_contact = False
-        self._frame: Frame | VisionFrame | None = None  # for the next estimation step
-        self.revision = 0
-        self.position, self.velocity = self._encoders()
-        self.measured_force = np.zeros(2)
-        self.estimate = estimator.step(0.0, self.position, self.measured_force)
-
-    def calibrate(self) -> None:
-        """Tare the force sensor; call it with the arm at rest in free space."""
-        self.force_sensor.tare()
-
-    def _encoders(self) -> tuple[np.ndarray, np.ndarray]:
-        """Tip position [m] and velocity [m/s], x/y world, from the motor encoders and the
-        arm's rigid kinematics (the arm's compliance and backlash make them err)."""
-        q = self.joint_positions = self.world.joint_positions()
-        return self.kinematics.tip_motion(q, self.world.joint_velocities())
-
-    def control(self, tick: int, t: float) -> None:
-        """Before the physics step: take the newest task, drive the motors."""
-        for packet in self.endpoint.receive(t):
-            msg = packet.message
-            if not isinstance(msg, TaskCommand | OperatorCommand) or packet.send_time <= self._newest:
-                continue
-            self._newest = packet.send_time
-            self.task_position = self.origin + np.array(msg.position[:2])
-            if isinstance(msg, TaskCommand):
-                self.task_force = np.array(msg.force[:2])
-                self.task_in_contact = msg.in_contact
-        e = self.estimate
-        normal = e.n if (self.task_in_contact and e.valid) else None
-        force = hybrid_force(
-            self.gains, self.task_position, self.task_force, self.position, self.velocity, normal
-        )
-        # The encoders as read after the last physics step: nothing has moved since.
-        self.world.apply_joint_torques(self.controller.torques(self.joint_positions, force))
-
-    def capture(self, tick: int, t: float) -> None:
-        """At the stereo rate: expose a disparity image, the tip where the encoders put it.
-        A camera in this process gives it to the next estimation step; a
-        :class:`~lagless.estimation.VisionWorker` searches it meanwhile, and its outcome goes
-        to the estimation step after the next exposure."""
-        camera = self.camera
-        if camera is None:
-            return
-        tip = np.array([*self.position.tolist(), self._height])
-        if isinstance(camera, VisionWorker):
-            if camera.pending:
-                self._frame = camera.collect()
-            camera.submit(self.world.data, tip)
-        else:
-            self._frame = (camera.capture(), camera.camera, tip)
-
-    def close(self) -> None:
-        """Stop the vision worker, if any (at the end of a run)."""
-        if isinstance(self.camera, VisionWorker):
-            self.camera.close()
-
-    def sense(self, tick: int, t: float) -> None:
-        """After the physics step: sensors, estimation, and the messages to the local side."""
-        now = t + self.world.timestep
-        self.position, self.velocity = self._encoders()
-        self.measured_force = self.force_sensor.read()[:2]
-        if tick % self.estimator_rate.period == 0:
-            self.estimate = self.estimator.step(now, self.position, self.measured_force, self._frame)
-            self._frame = None
-        if tick % self.model_rate.period == 0:
-            self.revision += 1
-            e = self.estimate
-            if e.valid and e.p is not None and e.n is not None:
-                point = np.array([*(e.p - self.origin).tolist(), 0.0])
-                self.endpoint.send(plane_update(self.revision, point, np.array([*e.n.tolist(), 0.0])), now)
-            else:
-                self.endpoint.send(plane_update(self.revision, None, None), now)
-        if tick % self.state_rate.period == 0:
-            state = RobotState(
-                (*(self.position - self.origin).tolist(), 0.0),  # type: ignore[arg-type]
-                (*self.velocity.tolist(), 0.0),  # type: ignore[arg-type]
-                (*self.measured_force.tolist(), 0.0),  # type: ignore[arg-type]
-            )
-            self.endpoint.send(state, now)

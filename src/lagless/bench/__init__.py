@@ -22,7 +22,7 @@ real-time factor of ``xu_exploration``; the sixth
 propagation, and (:mod:`lagless.systems.space.bench_catching`) the real-time factor of a
 ``catching`` trial beside the same trial with the paper's propagation loop; the last
 (:mod:`lagless.bench.auth`) the cost of sealing and opening an authenticated packet.
-:mod:`lagless.bench.tables` prints the first two;
+Each module also prints its own table;
 :mod:`lagless.bench.timing` holds the timing helpers they share.
 """
 
@@ -34,9 +34,8 @@ from typing import Any
 from rich.console import Console
 
 from lagless.bench.auth import auth_rows, print_auth
-from lagless.bench.direct import codec_rows, direct_rows, link_row
-from lagless.bench.planar import planar_mmt
-from lagless.bench.tables import print_direct, print_planar
+from lagless.bench.direct import codec_rows, direct_rows, link_row, print_direct
+from lagless.bench.planar import planar_mmt, print_planar
 from lagless.systems.pointcloud.bench_codecs import depth_codecs, print_codecs
 from lagless.systems.pointcloud.bench_exploration import print_xu, xu_runs
 from lagless.systems.pointcloud.bench_proxy import cloud_rendering, print_cloud

@@ -12,14 +12,17 @@ import pickle
 from typing import Any
 
 import numpy as np
+from rich.console import Console
+from rich.table import Table
 
 from lagless.bench.timing import percentiles, real_time_factor, time_calls
 from lagless.config import apply_overrides
 from lagless.link import SimulatedLink
 from lagless.messages import OperatorCommand, decode, encode
 from lagless.scenarios import get_scenario
+from lagless.tables import print_table
 
-__all__ = ["codec_rows", "direct_rows", "link_row"]
+__all__ = ["codec_rows", "direct_rows", "link_row", "print_direct"]
 
 
 def direct_rows(duration: float, repeat: int) -> dict[str, Any]:
@@ -76,3 +79,25 @@ def link_row(n: int = 20000) -> dict[str, float]:
         tick[0] += 1
 
     return percentiles(time_calls(one, n))
+
+
+def print_direct(console: Console, results: dict[str, Any], duration: float, repeat: int) -> None:
+    """The ``direct`` scenario's summary line and the first table: per-call costs of its
+    components, the codecs and the link."""
+    d = results["direct"]
+    console.print(
+        f"direct, {duration:g} s simulated, {repeat} runs: real-time factor median "
+        f"{d['real_time_factor_median']:.1f} (min {d['real_time_factor_min']:.1f}); "
+        f"whole tick p50 {d['tick_p50_us']:.1f} µs, p99 {d['tick_p99_us']:.1f} µs",
+        highlight=False,
+    )
+    table = Table(title="per-call cost (profiled run)")
+    for column in ("what", "p50 [µs]", "p99 [µs]", "bytes"):
+        table.add_column(column, justify="right" if column != "what" else "left")
+    for name, row in results["components"].items():
+        table.add_row(name, f"{row['p50_us']:.2f}", f"{row['p99_us']:.2f}", "")
+    for name, row in results["codec"].items():
+        table.add_row(name, f"{row['p50_us']:.2f}", f"{row['p99_us']:.2f}", str(row["bytes"]))
+    link = results["link_send_receive"]
+    table.add_row("link send + receive (1 packet)", f"{link['p50_us']:.2f}", f"{link['p99_us']:.2f}", "")
+    print_table(console, table)

@@ -19,6 +19,8 @@ from functools import partial
 from typing import Any, NamedTuple
 
 import numpy as np
+from rich.console import Console
+from rich.table import Table
 
 from lagless.bench.timing import percentiles, real_time_factor, time_each
 from lagless.config import apply_overrides
@@ -27,9 +29,10 @@ from lagless.rendering import PlaneProxy
 from lagless.scenarios import get_scenario
 from lagless.scenarios.willaert import WillaertConfig
 from lagless.sensors import StereoCamera, default_camera_model
+from lagless.tables import print_table
 from lagless.world import build_curved_world
 
-__all__ = ["PLANAR", "PRESS", "SLIDE_SPEED", "planar_mmt"]
+__all__ = ["PLANAR", "PRESS", "SLIDE_SPEED", "planar_mmt", "print_planar"]
 
 PLANAR = "willaert_bilateral"
 """The scenario measured."""
@@ -264,3 +267,57 @@ def planar_mmt(duration: float, repeat: int) -> dict[str, Any]:
         "proxy_render": _render_row(config.proxy_stiffness),
         **_planar_runs(duration, repeat),
     }
+
+
+def print_planar(console: Console, planar: dict[str, Any]) -> None:
+    """The second table, from the ``planar_mmt`` results."""
+    fits = planar["fit_plane"]
+    step, framed = planar["estimator_step"], planar["estimator_step_with_frame"]
+    rtf = planar[PLANAR]
+    table = Table(
+        title="planar MMT (vision-augmented paper)",
+        caption=(
+            f"fit_plane: 40 x 20 px region of a curved-surface frame, and a synthetic plane; "
+            f"{fits['curved_surface_frame']['ours']['calls']} calls each, beside the textbook loop. "
+            f"Estimator: {step['calls']} steps sliding at {SLIDE_SPEED * 1e3:g} mm/s with {PRESS:g} N, "
+            f"{framed['calls']} more with a frame. "
+            f"Real-time factor (RTF): median of {rtf['runs']} runs of {rtf['sim_seconds_per_run']:g} s. "
+            "Reference: (Nx) is its p50 over ours."
+        ),
+    )
+    for column in ("what", "p50", "p99", "target", "meets target"):
+        table.add_column(column, justify="left" if column == "what" else "right")
+
+    def add(name: str, row: dict[str, Any], p50: str, p99: str) -> None:
+        target = row.get("target")
+        text = "" if target is None else str(target["text"])
+        met = "" if target is None else ("yes" if target["met"] else "no")
+        table.add_row(name, p50, p99, text, met)
+
+    def timed(name: str, row: dict[str, Any]) -> None:
+        add(name, row, f"{row['p50_us']:.1f} µs", f"{row['p99_us']:.1f} µs")
+
+    for key, label in (("curved_surface_frame", "frame"), ("synthetic_plane", "synthetic")):
+        fit = fits[key]
+        timed(f"fit_plane, {label} ({fit['points']} pts, {fit['inlier_ratio']:.0%} in)", fit["ours"])
+        timed(f"  textbook reference ({fit['reference_over_ours_p50']:.1f}x)", fit["reference"])
+    timed("estimator step, no frame", step)
+    timed("estimator step, with frame", framed)
+    capture = planar["stereo_capture"]
+    timed("stereo capture, moving rays", capture["ours"])
+    timed(f"  all rays ({capture['reference_over_ours_p50']:.1f}x)", capture["reference"])
+    timed("plane-proxy render tick", planar["proxy_render"])
+    add(
+        f"RTF {PLANAR} (min {rtf['real_time_factor_min']:.1f})",
+        rtf,
+        f"{rtf['real_time_factor_median']:.1f}",
+        "",
+    )
+    add("  camera in process (latency 0)", {}, f"{rtf['in_process_camera_median']:.1f}", "")
+    table.add_section()
+    components = planar[f"{PLANAR}_components"]
+    ticks = max((row["calls"] for row in components.values()), default=0)
+    table.add_row(f"{PLANAR} per call, profiled:", "", "", "", "")
+    for name, row in components.items():
+        timed(f"  {name}" + (f" ({row['calls']} calls)" if row["calls"] != ticks else ""), row)
+    print_table(console, table)

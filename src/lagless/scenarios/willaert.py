@@ -31,7 +31,7 @@ from lagless.models import PlaneFeedback
 from lagless.operators import DEVICE_PRESETS, ContourOperator, HapticDevice, OperatorParams, Waypoint
 from lagless.operators import device_preset as preset
 from lagless.recorder import Recorder
-from lagless.remote import PlaneRemoteSide
+from lagless.remote_plane import PlaneRemoteSide
 from lagless.results import RunResult
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import OperatorLoop

@@ -8,8 +8,9 @@ wall) from SI :class:`WallParams`. :func:`build_curved_world` builds the curved-
 """
 
 from lagless.world.arm_world import ArmWorld
+from lagless.world.contact import CONTACT_IMPEDANCE, contact_solref
 from lagless.world.curved import CurvedSurfaceParams, build_curved_world
-from lagless.world.wall import CONTACT_IMPEDANCE, WallParams, build_wall_world, contact_solref
+from lagless.world.wall import WallParams, build_wall_world
 from lagless.world.world import Contact, World
 
 __all__ = [

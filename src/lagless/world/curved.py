@@ -42,7 +42,7 @@ import numpy.typing as npt
 from lagless.config import check, param
 from lagless.errors import ConfigError
 from lagless.world.arm_world import ArmWorld
-from lagless.world.wall import CONTACT_IMPEDANCE, contact_solref
+from lagless.world.contact import CONTACT_IMPEDANCE, contact_solref
 
 __all__ = [
     "ARC_HALF_ANGLE",

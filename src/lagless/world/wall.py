@@ -2,7 +2,8 @@
 
 ``scenes/wall.xml`` holds the scene; :func:`build_wall_world` loads it with ``mujoco.MjSpec``,
 sets what :class:`WallParams` gives, and compiles it. The wall's contact stiffness and damping
-are given in SI and converted to MuJoCo's soft-contact parameters by :func:`contact_solref`.
+are given in SI and converted to MuJoCo's soft-contact parameters by
+:func:`~lagless.world.contact.contact_solref`.
 """
 
 from __future__ import annotations
@@ -16,26 +17,16 @@ import mujoco
 from lagless.clock import TICK
 from lagless.config import check_range
 from lagless.errors import ConfigError
+from lagless.world.contact import CONTACT_IMPEDANCE, contact_solref
 from lagless.world.world import World
 
 __all__ = [
-    "CONTACT_IMPEDANCE",
     "JOINT_RANGE",
     "WALL_HALF_THICKNESS",
     "WallParams",
     "build_wall_world",
-    "contact_solref",
 ]
 
-CONTACT_IMPEDANCE = 0.1
-"""MuJoCo constraint impedance ``d`` of the wall contact, constant over penetration [-].
-
-Small, so the contact behaves like the physical spring-damper wall: MuJoCo's soft contact
-makes the tool look ``1 / (1 - d)`` times heavier while in contact (1.11 here) and passes a
-fraction ``d`` of the applied force straight to the wall. The static stiffness is exact for
-any ``d`` (see :func:`contact_solref`); the friction rows are kept hard by the scene's
-``impratio`` and no-slip pass.
-"""
 
 JOINT_RANGE = 0.15
 """Travel of each slide joint either side of home [m] (set in the scene file)."""
@@ -45,7 +36,6 @@ WALL_HALF_THICKNESS = 0.02
 
 _WALL_Y = (-0.3, 0.3)  # wall span along y [m]
 _WALL_Z = (0.0, 0.6)  # wall span along z [m]
-_SOLIMP_WIDTH = 0.001  # unused with dmin == dmax, but must be positive [m]
 
 
 @dataclass(frozen=True)
@@ -90,38 +80,6 @@ class WallParams:
             )
         if not (math.isfinite(self.timestep) and abs(self.timestep - TICK) <= 1e-12):
             raise ConfigError(f"timestep [s] must equal the tick, {TICK:g} s, got {self.timestep!r}")
-
-
-def contact_solref(
-    stiffness: float, damping: float, effective_mass: float, impedance: float
-) -> tuple[tuple[float, float], tuple[float, float, float, float, float]]:
-    """MuJoCo ``(solref, solimp)`` that give a contact the SI stiffness and damping wanted.
-
-    stiffness: wanted static contact stiffness [N/m]; damping: wanted damping [N·s/m];
-    effective_mass: the mass the contact's normal row sees, ``1 / A`` with ``A = J M⁻¹ Jᵀ``
-    as MuJoCo's diagonal approximation computes it (``1 / body_invweight0`` of the moving
-    body; armature included) [kg]; impedance: the constant impedance ``d``, in (0, 1) [-].
-    Returns ``solref = (-k_ref, -b_ref)`` (MuJoCo's direct stiffness/damping form) and
-    ``solimp = (d, d, width, 0.5, 2)`` (dmin = dmax = d, so d does not vary with penetration).
-    """
-    check_range("stiffness [N/m]", stiffness, 0.0, math.inf, low_open=True)
-    check_range("damping [N·s/m]", damping, 0.0, math.inf)
-    check_range("effective_mass [kg]", effective_mass, 0.0, math.inf, low_open=True)
-    check_range("impedance [-]", impedance, 1e-4, 0.9999)
-    # MuJoCo, negative solref: b = b_ref / dmax and k = k_ref * d / dmax**2, so with
-    # dmin = dmax = d the reference acceleration is a_ref = -(b_ref v + k_ref r) / d, r the
-    # signed distance (negative in penetration). The regulariser is R = (1 - d) / d * A, and
-    # the normal force f = (a_ref - a0) / (A + R) = d m (a_ref - a0), m = 1 / A, gives the
-    # constrained acceleration a1 = a0 + f / m, i.e.
-    #     a1 + b_ref v + k_ref r = (1 - d) a0.
-    # At rest (a1 = v = 0) the applied force m a0 is held by the wall with a0 = k_ref r / (1 - d):
-    #     F = m k_ref / (1 - d) * |r|,   so   k_ref = K (1 - d) / m.
-    # Written as a force balance, m / (1 - d) * a1 + B v + K r = m a0 with B = m b_ref / (1 - d):
-    #     b_ref = B (1 - d) / m.
-    d = impedance
-    k_ref = stiffness * (1.0 - d) / effective_mass
-    b_ref = damping * (1.0 - d) / effective_mass
-    return (-k_ref, -b_ref), (d, d, _SOLIMP_WIDTH, 0.5, 2.0)
 
 
 def build_wall_world(params: WallParams = WallParams()) -> World:

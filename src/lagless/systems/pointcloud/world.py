@@ -26,7 +26,7 @@ import numpy.typing as npt
 from lagless.clock import TICK
 from lagless.config import check, param
 from lagless.errors import ConfigError
-from lagless.world.wall import CONTACT_IMPEDANCE, contact_solref
+from lagless.world.contact import CONTACT_IMPEDANCE, contact_solref
 from lagless.world.world import World
 
 __all__ = ["BOOK_TOP", "OBJECTS", "BookPlankParams", "book_edge", "build_book_plank_world", "surface_height"]

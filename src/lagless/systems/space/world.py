@@ -51,7 +51,7 @@ from lagless.clock import TICK
 from lagless.config import check, param
 from lagless.errors import ConfigError
 from lagless.jit import kernel
-from lagless.world.wall import CONTACT_IMPEDANCE, contact_solref
+from lagless.world.contact import CONTACT_IMPEDANCE, contact_solref
 from lagless.world.world import World
 
 __all__ = [
