@@ -298,7 +298,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.live:
                 _cmd_bench_live(console, args.live_seconds, args.json)
             else:
-                from lagless.bench import run_bench
+                from lagless.bench.suite import run_bench
 
                 if args.repeat < 1:
                     raise ConfigError(f"--repeat must be >= 1, got {args.repeat}")

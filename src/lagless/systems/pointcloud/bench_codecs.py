@@ -55,19 +55,28 @@ def looped(frames: list[np.ndarray], length: int) -> list[np.ndarray]:
 
 def synthetic_frames(count: int = 5, seed: int = 0) -> list[np.ndarray]:
     """``count`` synthetic 640x480 uint16 depth frames [mm] (0 = nothing within 1.5 m) of the
-    curved-surface scene, the arm moving 0.05 rad a frame, with 1 mm Gaussian noise."""
-    from lagless.sensors import StereoParams, default_camera_model
-    from lagless.sensors.raycast import PixelRays
-    from lagless.world import build_curved_world
+    book-and-plank scene seen from 0.6 m above the table, the robot's carriage moving 1 cm
+    a frame along x, with 1 mm Gaussian noise."""
+    import mujoco
 
-    world = build_curved_world()
-    camera = default_camera_model(StereoParams(width=640, height=480, focal_length=525.0))
+    from lagless.sensors.camera import StereoCameraModel, look_at
+    from lagless.sensors.raycast import PixelRays
+    from lagless.systems.pointcloud.world import build_book_plank_world
+
+    world = build_book_plank_world()
+    position = np.array((0.05, -0.35, 0.6))
+    camera = StereoCameraModel(
+        width=640, height=480, fx=525.0, fy=525.0, cx=319.5, cy=239.5, baseline=0.1,
+        position=(0.05, -0.35, 0.6), rotation=look_at(position, np.array((0.05, 0.0, 0.05))),
+    )  # fmt: skip
     rays = PixelRays(world.model, world.data, camera, max_range=1.5, all_rays=True)
     axial = rays.rays @ camera.rotation[:, 2]  # depth per unit of range, each pixel [-]
+    x = world.model.jnt_qposadr[mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_JOINT, "x")]
     rng = np.random.default_rng(seed)
     frames = []
     for k in range(count):
-        world.set_joint_positions(world.start_q + 0.05 * k)
+        world.data.qpos[x] = 0.01 * k
+        mujoco.mj_forward(world.model, world.data)
         hits = rays.cast()
         depth_mm = np.where(
             hits.geom >= 0, hits.dist * axial * 1000.0 + rng.normal(0.0, 1.0, axial.shape), 0.0
