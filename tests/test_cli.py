@@ -12,7 +12,7 @@ import pytest
 from lagless.cli import main
 from lagless.config import describe
 from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, scenarios
-from lagless.scenarios.direct import DirectScenario
+from lagless.systems.direct.scenario import DirectScenario
 
 SHORT = ["--duration", "0.3"]
 REQUIRED_METRICS = set(STANDARD_METRICS)

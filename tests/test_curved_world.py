@@ -1,6 +1,6 @@
-"""Tests of the curved-surface scene: the compliant arm (lagless.world.curved), its nominal
-kinematics and force controller (lagless.control.arm) and the stereo camera
-(lagless.sensors.stereo)."""
+"""Tests of the curved-surface scene: the compliant arm (lagless.systems.planar.world), its nominal
+kinematics and force controller (lagless.systems.planar.arm_control) and the stereo camera
+(lagless.systems.planar.stereo)."""
 
 from __future__ import annotations
 
@@ -13,11 +13,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagless.control import ArmForceController, ArmKinematics
 from lagless.errors import ConfigError
-from lagless.sensors import StereoCamera, StereoParams, default_camera_model
-from lagless.world import ArmWorld, CurvedSurfaceParams, build_curved_world
-from lagless.world.curved import BASE, LINK1, LINK2, TIP_RADIUS
+from lagless.systems.planar.arm_control import ArmForceController, ArmKinematics
+from lagless.systems.planar.arm_world import ArmWorld
+from lagless.systems.planar.stereo import StereoCamera, StereoParams, default_camera_model
+from lagless.systems.planar.world import (
+    BASE,
+    LINK1,
+    LINK2,
+    TIP_RADIUS,
+    CurvedSurfaceParams,
+    build_curved_world,
+)
 
 ARM_GEOMS = ("upper_arm", "forearm", "stick", "tip")
 FB = 740.0 * 0.09  # the default camera's fx * baseline [px m]

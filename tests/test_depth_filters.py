@@ -16,9 +16,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
+from lagless.codecs.png import decode_png, read_png
 from lagless.datasets import MissingData, data_file
 from lagless.errors import ConfigError, DecodeError
-from lagless.estimation.png import decode_png, read_png
 from lagless.sensors.camera import StereoCameraModel
 from lagless.systems.pointcloud.deprojection import (
     RigidTransform,

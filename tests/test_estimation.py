@@ -1,4 +1,4 @@
-"""Tests of lagless.estimation: the plane model's sources (Sec. III of the vision-augmented
+"""Tests of the planar system's estimation: the plane model's sources (Sec. III of the vision-augmented
 MMT paper), the RANSAC plane fit, and the hierarchical selection (Sec. IV)."""
 
 from __future__ import annotations
@@ -14,23 +14,19 @@ from hypothesis import strategies as st
 
 from lagless.config import apply_overrides
 from lagless.errors import ConfigError
-from lagless.estimation import (
-    NO_ESTIMATE,
-    ContactBuffer,
-    DegenerateInput,
-    HistorySource,
-    PlaneEstimator,
-    PlaneEstimatorParams,
-    PlaneFit,
-    SourceEstimate,
-    VisionPlaneSource,
-    contact_position,
-    fit_plane,
-    fit_plane_reference,
-    force_normal,
-    select,
-)
 from lagless.sensors.camera import StereoCameraModel, look_at
+from lagless.systems.planar.ransac import DegenerateInput, PlaneFit, fit_plane
+from lagless.systems.planar.ransac_reference import fit_plane_reference
+from lagless.systems.planar.selector import PlaneEstimator, PlaneEstimatorParams, select
+from lagless.systems.planar.sources import (
+    NO_ESTIMATE,
+    HistorySource,
+    SourceEstimate,
+    contact_position,
+    force_normal,
+)
+from lagless.systems.planar.trajectory import ContactBuffer
+from lagless.systems.planar.vision import VisionPlaneSource
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:

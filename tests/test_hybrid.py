@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from lagless.control.hybrid import HybridGains, hybrid_force
+from lagless.systems.planar.hybrid import HybridGains, hybrid_force
 
 GAINS = HybridGains(stiffness=600.0, damping=25.0, force_limit=1e4)
 finite = st.floats(-1.0, 1.0)

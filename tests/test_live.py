@@ -25,7 +25,7 @@ from lagless.live.merge import merge_sides
 from lagless.live.start import StartAgreement, StartSync
 from lagless.messages import encode
 from lagless.safety import Heartbeat
-from lagless.scenarios.direct import DirectScenario
+from lagless.systems.direct.scenario import DirectScenario
 
 # These runs are paced by the wall clock on a machine shared with other work: a stall of the
 # machine (not of the code) can shift a packet by a few ticks. A failure is run again, at

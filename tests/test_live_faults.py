@@ -29,7 +29,7 @@ from lagless.link import ChannelConfig, GilbertElliott, PacketSealer
 from lagless.messages import HEADER_SIZE, OperatorCommand, encode
 from lagless.operators import Phase, device_preset
 from lagless.safety import SafetyParams, SafetyState
-from lagless.scenarios.direct import DirectConfig, DirectScenario
+from lagless.systems.direct.scenario import DirectConfig, DirectScenario
 
 zenoh = pytest.importorskip("zenoh")
 

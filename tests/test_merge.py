@@ -18,7 +18,7 @@ from lagless.config import apply_overrides
 from lagless.errors import ConfigError
 from lagless.live.merge import load_side, merge_sides
 from lagless.results import RunResult
-from lagless.scenarios.direct import DirectLocalHalf, DirectRemoteHalf, DirectScenario, direct_result
+from lagless.systems.direct.scenario import DirectLocalHalf, DirectRemoteHalf, DirectScenario, direct_result
 
 
 @pytest.fixture(scope="module")

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from lagless.messages import ModelUpdate, Packet, TaskCommand, decode, encode
-from lagless.models import PlaneFeedback, parse_plane_update, plane_update
 from lagless.operators import HapticDevice, device_preset
+from lagless.systems.planar.plane_model import PlaneFeedback, parse_plane_update, plane_update
 
 
 def packet(message):

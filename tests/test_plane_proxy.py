@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 from lagless.errors import ConfigError
 from lagless.operators import HapticDevice, device_preset
-from lagless.rendering import PlaneProxy
+from lagless.systems.planar.proxy import PlaneProxy
 
 coord = st.floats(-0.5, 0.5)
 vec = st.tuples(coord, coord, coord).map(np.array)

@@ -5,15 +5,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lagless.clock import Rate
-from lagless.control import ArmForceController
-from lagless.control.hybrid import HybridGains
-from lagless.estimation import PlaneEstimator
 from lagless.link import ChannelConfig, SimulatedLink
 from lagless.messages import ModelUpdate, TaskCommand
-from lagless.models import parse_plane_update
-from lagless.remote_plane import PlaneRemoteSide
 from lagless.sensors import ForceSensor
-from lagless.world import build_curved_world
+from lagless.systems.planar.arm_control import ArmForceController
+from lagless.systems.planar.hybrid import HybridGains
+from lagless.systems.planar.plane_model import parse_plane_update
+from lagless.systems.planar.remote import PlaneRemoteSide
+from lagless.systems.planar.selector import PlaneEstimator
+from lagless.systems.planar.world import build_curved_world
 
 
 def make_remote():

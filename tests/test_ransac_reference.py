@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from lagless.estimation import PlaneFit, fit_plane, fit_plane_reference
+from lagless.systems.planar.ransac import PlaneFit, fit_plane
+from lagless.systems.planar.ransac_reference import fit_plane_reference
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:

@@ -11,10 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagless.sensors import StereoCamera, StereoParams, default_camera_model
 from lagless.sensors.camera import StereoCameraModel, look_at
 from lagless.sensors.raycast import PixelRays, RayHits
-from lagless.world import ArmWorld, build_curved_world
+from lagless.systems.planar.arm_world import ArmWorld
+from lagless.systems.planar.stereo import StereoCamera, StereoParams, default_camera_model
+from lagless.systems.planar.world import build_curved_world
 
 
 @functools.cache

@@ -18,7 +18,6 @@ from lagless.control import CartesianController, CartesianGains
 from lagless.errors import ConfigError, DecodeError
 from lagless.link import ChannelConfig, ChannelStats, SimulatedLink
 from lagless.messages import OperatorCommand, Packet, decode, encode
-from lagless.remote import RemoteSide
 from lagless.safety import (
     CommandLimits,
     CommandWatchdog,
@@ -31,7 +30,8 @@ from lagless.safety import (
     WatchdogParams,
 )
 from lagless.sensors import Encoders, ForceSensor
-from lagless.world import build_wall_world
+from lagless.systems.direct.remote import RemoteSide
+from lagless.systems.direct.world import build_wall_world
 
 ZERO = (0.0, 0.0, 0.0)
 DELAY = 0.05  # one-way delay of the test link [s]

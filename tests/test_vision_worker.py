@@ -1,4 +1,4 @@
-"""Tests of the vision worker process (lagless.estimation.vision_worker): it gives the frames
+"""Tests of the vision worker process (lagless.systems.planar.vision_worker): it gives the frames
 the camera and the plane search give in this process, in order, and fails loudly."""
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ import pytest
 
 from lagless import worker as worker_module
 from lagless.errors import LaglessError
-from lagless.estimation import VisionFrame, VisionPlaneSource, VisionWorker
-from lagless.sensors import StereoCamera, StereoParams, default_camera_model
-from lagless.world import build_curved_world
+from lagless.systems.planar.stereo import StereoCamera, StereoParams, default_camera_model
+from lagless.systems.planar.vision import VisionFrame, VisionPlaneSource
+from lagless.systems.planar.vision_worker import VisionWorker
+from lagless.systems.planar.world import build_curved_world
 
 ANGLES = (0.3, 0.1, -0.2, -0.6, 0.45)  # arc angles of the tip [rad], touching the surface
 

@@ -113,14 +113,16 @@ def test_lagless_runs_from_the_installed_wheel(
     installed: tuple[Path, dict[str, str]], tmp_path: Path
 ) -> None:
     bin_dir, env = installed
+    scenes = sorted(name.removeprefix("lagless/") for name in _package_files() if name.endswith(".xml"))
     where = _run(
-        [str(bin_dir / "python"), "-c", "import lagless, importlib.resources as r; "
-         "print(lagless.__file__); print(r.files('lagless').joinpath('world/scenes/wall.xml').is_file())"],
+        [str(bin_dir / "python"), "-c", "import sys, lagless, importlib.resources as r; "
+         "print(lagless.__file__); print(*(r.files('lagless').joinpath(s).is_file() for s in sys.argv[1:]))",
+         *scenes],
         tmp_path,
         env,
     ).split()  # fmt: skip
     assert Path(where[0]).is_relative_to(bin_dir.parent), where  # not the sources, not the editable install
-    assert where[1] == "True"
+    assert len(scenes) == 4 and where[1:] == ["True"] * len(scenes), (scenes, where)
 
     listed = _run([str(bin_dir / "lagless"), "list"], tmp_path, env).splitlines()
     assert {line.split("\t")[0] for line in listed} >= {"direct", "xu_exploration", "catching"}

@@ -4,7 +4,7 @@ import pytest
 
 from lagless.config import apply_overrides
 from lagless.scenarios import get_scenario
-from lagless.scenarios.willaert_report import SOURCE_CODES
+from lagless.systems.planar.report import SOURCE_CODES
 
 
 @pytest.fixture(scope="module")

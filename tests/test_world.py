@@ -13,14 +13,8 @@ from hypothesis import strategies as st
 from lagless.control import CartesianController, CartesianGains
 from lagless.errors import ConfigError
 from lagless.sensors import Encoders, ForceSensor
-from lagless.world import (
-    CONTACT_IMPEDANCE,
-    Contact,
-    WallParams,
-    World,
-    build_wall_world,
-    contact_solref,
-)
+from lagless.systems.direct.world import WallParams, build_wall_world
+from lagless.world import CONTACT_IMPEDANCE, Contact, World, contact_solref
 
 G = 9.81
 PUSH_X = np.array((5.0, 0.0, 0.0))

@@ -4,7 +4,7 @@ Read this file first. Every haptic tick the local side
 
 1. takes what the link has delivered and hands each packet to its *feedback* (for direct
    teleoperation, the latest measured force; for model-mediated teleoperation, a local
-   environment model: see ``lagless.models``);
+   environment model, held by its system: see ``lagless.systems``);
 2. asks the feedback for the force to display at the device's current position;
 3. at the command rate, sends the feedback's command to the remote side: the device
    state (:class:`OperatorCommand`) for direct teleoperation, the estimated task

@@ -3,12 +3,12 @@
 It is a benchmark, not a test: numbers depend on the machine and on what else it runs.
 Each figure is a median (and p99) over many samples, never one run.
 
-The first table (:mod:`lagless.bench.direct`) measures the ``direct`` scenario, our message
-codec and the simulated link. The second (:mod:`lagless.bench.planar`) measures the planar
+The first table (:mod:`lagless.systems.direct.bench`) measures the ``direct`` scenario, our message
+codec and the simulated link. The second (:mod:`lagless.systems.planar.bench`) measures the planar
 MMT of the vision-augmented paper (``willaert_bilateral``) against the speed targets of its
 issue: the RANSAC plane fit of a 40 x 20 px region beside the textbook
 one-hypothesis-at-a-time loop
-(:func:`~lagless.estimation.ransac_reference.fit_plane_reference`), one estimator step with
+(:func:`~lagless.systems.planar.ransac_reference.fit_plane_reference`), one estimator step with
 and without a camera frame, one plane-proxy render tick, and the scenario's real-time
 factor. The frames are disparity images of the curved-surface scene, the arm touching it.
 The third (:mod:`lagless.systems.pointcloud.bench_codecs`) measures the depth-map codecs of the point-cloud

@@ -8,8 +8,8 @@ from typing import Any
 from rich.console import Console
 
 from lagless.bench.auth import auth_rows, print_auth
-from lagless.bench.direct import codec_rows, direct_rows, link_row, print_direct
-from lagless.bench.planar import planar_mmt, print_planar
+from lagless.systems.direct.bench import codec_rows, direct_rows, link_row, print_direct
+from lagless.systems.planar.bench import planar_mmt, print_planar
 from lagless.systems.pointcloud.bench_codecs import depth_codecs, print_codecs
 from lagless.systems.pointcloud.bench_exploration import print_xu, xu_runs
 from lagless.systems.pointcloud.bench_proxy import cloud_rendering, print_cloud

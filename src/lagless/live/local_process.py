@@ -8,7 +8,7 @@ that listens::
 with the same key file and the same scenario settings (``--delay``, ``--loss``,
 ``--duration``, ``--set``, ``--seed``) as the remote side: the handshake refuses a session
 whose settings differ, on both sides, naming the parameters. The local half is built by
-the scenario's own function (for ``direct``, :class:`~lagless.scenarios.direct.DirectLocalHalf`:
+the scenario's own function (for ``direct``, :class:`~lagless.systems.direct.scenario.DirectLocalHalf`:
 the simulated operator, the haptic device and the local side, as in a simulated run), and
 the local side also sends a :class:`~lagless.safety.Heartbeat` every 50 ms (20 Hz), which
 keeps the remote side's watchdog content however rarely commands are sent.

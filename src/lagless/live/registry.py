@@ -56,8 +56,8 @@ class LiveScenario:
 
 def _direct() -> LiveScenario:
     from lagless.operators import device_preset
-    from lagless.scenarios import direct
-    from lagless.world.wall import JOINT_RANGE
+    from lagless.systems.direct import scenario as direct
+    from lagless.systems.direct.world import JOINT_RANGE
 
     def capabilities(config: direct.DirectConfig, side: str) -> Capabilities:
         if side == "local":

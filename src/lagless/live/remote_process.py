@@ -7,7 +7,7 @@ Run it on the robot's machine (here the simulated world stands in for the robot)
 and the local side (:mod:`lagless.live.local_process`) on the operator's machine with
 ``--connect tcp/ROBOT-HOST:7447`` and the same key file and settings. The remote half is
 built by the scenario's own function (for ``direct``,
-:class:`~lagless.scenarios.direct.DirectRemoteHalf`, as in a simulated run) and its control
+:class:`~lagless.systems.direct.scenario.DirectRemoteHalf`, as in a simulated run) and its control
 step is wrapped in the safety layer (:class:`~lagless.safety.SafeRemoteSide`: the command
 watchdog, which holds the robot softly when commands and heartbeats stop for 0.25 s, the
 operator's deadman switch, and hard limits on speed, acceleration, workspace and force). A

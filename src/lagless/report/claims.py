@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from lagless.results import jsonable
-from lagless.scenarios.willaert_report import SOURCE_CODES
+from lagless.systems.planar.report import SOURCE_CODES
 
 __all__ = [
     "FELT_LEAD_KEY",

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from lagless.errors import ConfigError
 from lagless.scenarios.base import NONDETERMINISTIC_METRICS, STANDARD_METRICS, ProgressFn, Scenario
-from lagless.scenarios.direct import DirectScenario
-from lagless.scenarios.willaert import WillaertBilateral, WillaertEstimator
+from lagless.systems.direct.scenario import DirectScenario
+from lagless.systems.planar.willaert import WillaertBilateral, WillaertEstimator
 from lagless.systems.pointcloud.exploration import XuExploration
 from lagless.systems.pointcloud.wave_comparator import XuWave
 from lagless.systems.space.catching import SpaceCatching

@@ -1,12 +1,12 @@
 """The remote side's sensors: they read the world, as a real robot's sensors would.
 
 :class:`ForceSensor` measures the force on the tool (bias, noise, tare); :class:`Encoders`
-give the tool's position and velocity from quantised joint encoders; :class:`StereoCamera`
-ray casts disparity images (:class:`StereoParams`, :func:`default_camera_model`).
+give the tool's position and velocity from quantised joint encoders. The camera models
+(:mod:`.camera`) and the incremental ray cast (:mod:`.raycast`) serve every camera: the
+planar system's stereo camera and the point-cloud system's ToF camera.
 """
 
 from lagless.sensors.encoders import Encoders
 from lagless.sensors.force import ForceSensor
-from lagless.sensors.stereo import StereoCamera, StereoParams, default_camera_model
 
-__all__ = ["Encoders", "ForceSensor", "StereoCamera", "StereoParams", "default_camera_model"]
+__all__ = ["Encoders", "ForceSensor"]

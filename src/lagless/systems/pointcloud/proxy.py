@@ -77,8 +77,8 @@ a proxy pressed near an edge slides off it.
 
 The fast path queries the snapshot's KD-tree once for the points within ``R3 + margin``
 of the proxy and keeps them while the proxy stays within ``margin`` of where it asked;
-every substep then works on those few points with NumPy. :func:`~lagless.rendering.
-cloud_proxy_reference.render_reference` is the plain brute-force version it is tested
+every substep then works on those few points with NumPy.
+:func:`~.proxy_reference.render_reference` is the plain brute-force version it is tested
 against.
 """
 
@@ -96,7 +96,7 @@ from scipy.spatial import cKDTree
 from lagless.config import check, check_range, param
 from lagless.errors import ConfigError
 
-if TYPE_CHECKING:  # lagless.models imports lagless.rendering
+if TYPE_CHECKING:  # the cloud model imports the proxy
     from lagless.systems.pointcloud.cloud_model import CloudModel, CloudSnapshot
 
 __all__ = ["SETTLE", "SURFACES", "CloudProxy", "CloudProxyParams", "CloudRenderState", "ContactState"]

@@ -7,7 +7,7 @@ base (object 1) and a plank sloping down away from the book's far edge on foam b
 compiles it into a :class:`lagless.world.World`.
 
 Each object's contact is a MuJoCo soft contact whose static stiffness and damping are given
-in SI (:func:`lagless.world.wall.contact_solref`): the compliance of the book on its hard
+in SI (:func:`lagless.systems.direct.world.contact_solref`): the compliance of the book on its hard
 base and of the plank on its foam is lumped into the contact of its top (the geometry itself
 is rigid). The defaults sit near what the paper measured (Table II: k = 1410 and 870 N/m,
 µ = 0.108 and 0.214).

@@ -21,7 +21,7 @@ What acts on the pod, each physics step (``PodWorld.step``):
 * the air bearings' viscous drag, as joint damping of the pod's three joints (MuJoCo
   integrates it implicitly);
 * the end effector's contact (soft, stiffness and damping in SI via
-  :func:`lagless.world.wall.contact_solref`) and, once latched, the gripper's weld.
+  :func:`lagless.systems.direct.world.contact_solref`) and, once latched, the gripper's weld.
 
 The gripper's catch (Sec. III-C.4, IV-A): when a new contact of the pod's hull with the
 gripper plate begins, the relative normal speed of the pod's contact point towards the plate

@@ -88,7 +88,7 @@ def build_wall_world(params: WallParams = WallParams()) -> World:
     The wall geom has priority over the tool's, so its friction, condim and contact
     parameters are the ones used for the tool-wall contact.
     """
-    xml = resources.files("lagless.world").joinpath("scenes/wall.xml").read_text(encoding="utf-8")
+    xml = resources.files("lagless.systems.direct").joinpath("scenes/wall.xml").read_text(encoding="utf-8")
     spec = mujoco.MjSpec.from_string(xml)
     spec.option.timestep = params.timestep
     home = spec.body("carriage").pos

@@ -2,11 +2,13 @@
 
 On a robot, disparity images come from a stereo node that works beside the controller, and
 an image reaches the estimator some time after its exposure. :class:`VisionWorker` is that
-node: at each exposure the remote side hands it the scene's poses and the tip's position;
-a separate Python process renders the disparity image (:class:`~lagless.sensors.StereoCamera`)
-and runs the local plane search (:meth:`~lagless.estimation.VisionPlaneSource.search`), and
-the outcome, a :class:`~lagless.estimation.VisionFrame`, is collected at the next exposure: one frame
-period of latency (the ``latency`` of :class:`~lagless.sensors.StereoParams`).
+node: at each exposure the remote side hands it the scene's poses and the tip's position; a
+separate Python process renders the disparity image
+(:class:`~lagless.systems.planar.stereo.StereoCamera`) and runs the local plane search
+(:meth:`~lagless.systems.planar.vision.VisionPlaneSource.search`), and the outcome, a
+:class:`~lagless.systems.planar.vision.VisionFrame`, is collected at the next exposure: one
+frame period of latency (the ``latency`` of
+:class:`~lagless.systems.planar.stereo.StereoParams`).
 
 The process has its own copies of the scene, the camera's noise generator and the search's
 RANSAC generator, and serves one exposure at a time in order, so a run is as reproducible
@@ -24,10 +26,10 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from lagless.estimation.vision import VisionFrame, VisionPlaneSource
 from lagless.sensors.camera import StereoCameraModel
 from lagless.sensors.raycast import POSES, PosedScene
-from lagless.sensors.stereo import StereoCamera, StereoParams
+from lagless.systems.planar.stereo import StereoCamera, StereoParams
+from lagless.systems.planar.vision import VisionFrame, VisionPlaneSource
 from lagless.worker import NodeWorker
 
 __all__ = ["VisionWorker"]
@@ -58,7 +60,7 @@ class VisionWorker:
     """The stereo camera and the plane search of ``search``, in a worker process.
 
     model: the scene's MuJoCo model (the process poses its own copy)
-    camera, params, rng: as for :class:`~lagless.sensors.StereoCamera`
+    camera, params, rng: as for :class:`~lagless.systems.planar.stereo.StereoCamera`
     search: the vision source whose search parameters and RANSAC generator the process
         uses (a copy goes to the process; the caller's own is left alone)
 

@@ -20,7 +20,7 @@ about 0.17 m x 0.13 m at 0.8 m): one pixel is 1.08 mm at 0.8 m, so a 40 x 20 px 
 43 x 22 mm there (the paper's PR2 camera: 30 x 15 mm). The baseline is 0.09 m, so the
 near side has a disparity of about 83 px and one 1/16 px step is about 0.6 mm of depth.
 Along the surface's arc at the working height (angles as in
-:meth:`lagless.world.ArmWorld.arc_point`), the arc from -60° to +50° is in view, 0.79 to
+:meth:`lagless.systems.planar.arm_world.ArmWorld.arc_point`), the arc from -60° to +50° is in view, 0.79 to
 0.89 m away; the rays meet it 36° to 45° from its normal between 0° and +50° (the camera's
 side), 60° at -20°, 77° at -40° and 85° at -50°: the data thin out from -20° on and are gone
 beyond -50°, as in the paper, where the camera gave nothing past one end of the arc.
@@ -47,7 +47,7 @@ from lagless.config import check, param
 from lagless.errors import ConfigError
 from lagless.sensors.camera import StereoCameraModel, look_at
 from lagless.sensors.raycast import PixelRays, RayHits
-from lagless.world.curved import CurvedSurfaceParams
+from lagless.systems.planar.world import CurvedSurfaceParams
 
 __all__ = ["StereoCamera", "StereoParams", "default_camera_model"]
 
@@ -153,10 +153,11 @@ class _Pixels(NamedTuple):
 class StereoCamera:
     """Disparity images of the world, ray cast with ``mj_multiRay``.
 
-    world: anything with MuJoCo ``model`` and ``data`` (an :class:`lagless.world.ArmWorld`);
-    model: the camera's geometry; rng: the source of noise and dropouts (each frame draws
-    the same amount from it, so a seeded run is reproducible); params: the image defects
-    (its size, optics and pose fields are :func:`default_camera_model`'s, unused here).
+    world: anything with MuJoCo ``model`` and ``data`` (an
+    :class:`lagless.systems.planar.arm_world.ArmWorld`); model: the camera's geometry; rng:
+    the source of noise and dropouts (each frame draws the same amount from it, so a seeded
+    run is reproducible); params: the image defects (its size, optics and pose fields are
+    :func:`default_camera_model`'s, unused here).
     """
 
     def __init__(

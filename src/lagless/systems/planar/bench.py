@@ -2,7 +2,7 @@
 (``willaert_bilateral``) against the speed targets of its issue.
 
 The RANSAC plane fit of a 40 x 20 px region beside the textbook one-hypothesis-at-a-time
-loop (:func:`~lagless.estimation.ransac_reference.fit_plane_reference`), one estimator step
+loop (:func:`~lagless.systems.planar.ransac_reference.fit_plane_reference`), one estimator step
 with and without a camera frame, one stereo capture re-casting only what moved beside
 casting every ray, one plane-proxy render tick, and the scenario's real-time factor with the
 vision worker beside the camera in the simulation's process. The frames are disparity
@@ -24,13 +24,15 @@ from rich.table import Table
 
 from lagless.bench.timing import percentiles, real_time_factor, time_each
 from lagless.config import apply_overrides
-from lagless.estimation import Frame, PlaneEstimator, fit_plane, fit_plane_reference
-from lagless.rendering import PlaneProxy
 from lagless.scenarios import get_scenario
-from lagless.scenarios.willaert import WillaertConfig
-from lagless.sensors import StereoCamera, default_camera_model
+from lagless.systems.planar.proxy import PlaneProxy
+from lagless.systems.planar.ransac import fit_plane
+from lagless.systems.planar.ransac_reference import fit_plane_reference
+from lagless.systems.planar.selector import Frame, PlaneEstimator
+from lagless.systems.planar.stereo import StereoCamera, default_camera_model
+from lagless.systems.planar.willaert import WillaertConfig
+from lagless.systems.planar.world import build_curved_world
 from lagless.tables import print_table
-from lagless.world import build_curved_world
 
 __all__ = ["PLANAR", "PRESS", "SLIDE_SPEED", "planar_mmt", "print_planar"]
 

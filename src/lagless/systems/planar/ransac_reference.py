@@ -1,7 +1,7 @@
 """The textbook RANSAC plane fit, one hypothesis at a time: the baseline of ``lagless bench``.
 
 :func:`fit_plane_reference` answers the same question as
-:func:`~lagless.estimation.ransac.fit_plane` the straightforward way: a Python loop that
+:func:`~lagless.systems.planar.ransac.fit_plane` the straightforward way: a Python loop that
 draws three distinct points, builds the plane through them, scores it with one NumPy
 distance computation over all points, and keeps the best; then the least-squares refinement
 on the winner's inliers. It stops early by the same standard bound as :func:`fit_plane`
@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from lagless.errors import ConfigError
-from lagless.estimation.ransac import DegenerateInput, PlaneFit
+from lagless.systems.planar.ransac import DegenerateInput, PlaneFit
 
 __all__ = ["fit_plane_reference"]
 
@@ -68,7 +68,7 @@ def fit_plane_reference(
     Each iteration draws three distinct points; a collinear triple is skipped (it still
     counts as an iteration). The hypothesis with the most inliers wins (ties: the first).
     Its inliers are refit by least squares (SVD) and recomputed, at most 3 times, while they
-    change. The result follows :func:`~lagless.estimation.ransac.fit_plane`'s conventions
+    change. The result follows :func:`~lagless.systems.planar.ransac.fit_plane`'s conventions
     (``offset >= 0``) and errors (:class:`ConfigError`, :class:`DegenerateInput`); the
     samples it draws differ, so the fits agree only to within the noise.
     """

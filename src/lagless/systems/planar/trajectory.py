@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from lagless.config import check_range
 from lagless.errors import ConfigError
-from lagless.estimation.sources import NO_ESTIMATE, SourceEstimate, planar
+from lagless.systems.planar.sources import NO_ESTIMATE, SourceEstimate, planar
 
 __all__ = ["ContactBuffer"]
 

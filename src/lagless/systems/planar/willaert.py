@@ -22,22 +22,25 @@ import numpy as np
 
 from lagless.clock import TICK, Rate, Scheduler, ticks_for
 from lagless.config import as_dict, check, group, param
-from lagless.control import ArmForceController
-from lagless.control.hybrid import HybridGains
-from lagless.estimation import PlaneEstimator, PlaneEstimatorParams, VisionWorker
 from lagless.link import SimulatedLink
 from lagless.local import DirectFeedback, Feedback, LocalSide
-from lagless.models import PlaneFeedback
 from lagless.operators import DEVICE_PRESETS, ContourOperator, HapticDevice, OperatorParams, Waypoint
 from lagless.operators import device_preset as preset
 from lagless.recorder import Recorder
-from lagless.remote_plane import PlaneRemoteSide
 from lagless.results import RunResult
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import OperatorLoop
-from lagless.scenarios.willaert_report import SOURCE_CODES, willaert_result
-from lagless.sensors import ForceSensor, StereoCamera, StereoParams, default_camera_model
-from lagless.world import ArmWorld, CurvedSurfaceParams, build_curved_world
+from lagless.sensors import ForceSensor
+from lagless.systems.planar.arm_control import ArmForceController
+from lagless.systems.planar.arm_world import ArmWorld
+from lagless.systems.planar.hybrid import HybridGains
+from lagless.systems.planar.plane_model import PlaneFeedback
+from lagless.systems.planar.remote import PlaneRemoteSide
+from lagless.systems.planar.report import SOURCE_CODES, willaert_result
+from lagless.systems.planar.selector import PlaneEstimator, PlaneEstimatorParams
+from lagless.systems.planar.stereo import StereoCamera, StereoParams, default_camera_model
+from lagless.systems.planar.vision_worker import VisionWorker
+from lagless.systems.planar.world import CurvedSurfaceParams, build_curved_world
 
 __all__ = ["WillaertBilateral", "WillaertConfig", "WillaertEstimator", "WillaertEstimatorConfig"]
 

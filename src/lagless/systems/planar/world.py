@@ -15,18 +15,19 @@ links stay clear of it.
 
 The arm is not rigid: a backlash of ±``backlash`` after the shoulder motor and torsional
 springs after both motors put the true tip away from where the rigid model
-(:class:`lagless.control.ArmKinematics`) puts it from the motor encoders, as with the PR2 arm
-(> 10 mm). Pushing 3 N along the normal with the defaults, the error is 31, 17, 11, 6, 6,
-11, 27, 34 and 39 mm at -60°, -40°, -30°, -20°, -10°, 0°, 20°, 40° and 60°: above 10 mm
-except where the push passes close to both the shoulder and the elbow axis (-30° to 0°).
+(:class:`lagless.systems.planar.arm_control.ArmKinematics`) puts it from the motor encoders,
+as with the PR2 arm (> 10 mm). Pushing 3 N along the normal with the defaults, the error is
+31, 17, 11, 6, 6, 11, 27, 34 and 39 mm at -60°, -40°, -30°, -20°, -10°, 0°, 20°, 40° and
+60°: above 10 mm except where the push passes close to both the shoulder and the elbow axis
+(-30° to 0°).
 
 The contact stiffness and damping are SI, converted by
-:func:`lagless.world.wall.contact_solref` with the tip's effective mass as MuJoCo's diagonal
+:func:`lagless.systems.direct.world.contact_solref` with the tip's effective mass as MuJoCo's diagonal
 approximation sees it (``1 / body_invweight0`` of the tip body): the static stiffness is then
 exact, pressing with a force F sinks the tip F / ``contact_stiffness`` into the surface.
 
 :class:`ArmWorld` itself (the simulation's accessors, and when what they return is measured)
-is in :mod:`lagless.world.arm_world`; it is importable from here too.
+is in :mod:`lagless.systems.planar.arm_world`; it is importable from here too.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ import numpy.typing as npt
 
 from lagless.config import check, param
 from lagless.errors import ConfigError
-from lagless.world.arm_world import ArmWorld
+from lagless.systems.planar.arm_world import ArmWorld
 from lagless.world.contact import CONTACT_IMPEDANCE, contact_solref
 
 __all__ = [
@@ -152,7 +153,8 @@ def build_curved_world(params: CurvedSurfaceParams = CurvedSurfaceParams()) -> A
     The surface has priority over the tip, so its friction, condim and contact parameters are
     the ones used. A zero ``backlash`` holds the play joint between stops 1e-6 rad apart.
     """
-    xml = resources.files("lagless.world").joinpath("scenes/curved_surface.xml").read_text(encoding="utf-8")
+    scene = resources.files("lagless.systems.planar").joinpath("scenes/curved_surface.xml")
+    xml = scene.read_text(encoding="utf-8")
     spec = mujoco.MjSpec.from_string(xml)
     spec.option.timestep = params.timestep
     surface = spec.geom("surface")

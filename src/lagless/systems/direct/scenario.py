@@ -36,13 +36,14 @@ from lagless.operators import (
     WallTask,
     device_preset,
 )
-from lagless.remote import RemoteSide
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult, narrowed
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.halves import run_halves, schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
-from lagless.world import WallParams, World, build_wall_world
+from lagless.systems.direct.remote import RemoteSide
+from lagless.systems.direct.world import WallParams, build_wall_world
+from lagless.world import World
 
 __all__ = [
     "DirectConfig",

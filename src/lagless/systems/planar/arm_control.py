@@ -8,7 +8,7 @@ tip, stick included), joint angles ``q = (q1, q2)`` measured by the motors' enco
     tip(q) = base + link1 (cos q1, sin q1) + link2 (cos(q1 + q2), sin(q1 + q2))
 
 The real arm's backlash and compliance are not in this model, so under load its tip is
-elsewhere (see :mod:`lagless.world.curved`). :class:`ArmForceController` maps a wanted tip
+elsewhere (see :mod:`lagless.systems.planar.world`). :class:`ArmForceController` maps a wanted tip
 force to joint torques with the transposed Jacobian of this model. All the arithmetic is on
 plain floats: a call costs a few microseconds and never returns NaN.
 """

@@ -1,9 +1,9 @@
 """The curved-surface scene's simulation: :class:`ArmWorld`, the compliant planar arm's model
 and data with cached ids and named accessors.
 
-:func:`lagless.world.curved.build_curved_world` builds one from
-:class:`~lagless.world.curved.CurvedSurfaceParams` (the scene and its geometry are described
-in :mod:`lagless.world.curved`). Its joints, base to tip, are the actuated ``shoulder``, the
+:func:`lagless.systems.planar.world.build_curved_world` builds one from
+:class:`~lagless.systems.planar.world.CurvedSurfaceParams` (the scene and its geometry are described
+in :mod:`lagless.systems.planar.world`). Its joints, base to tip, are the actuated ``shoulder``, the
 passive ``shoulder_play`` (the backlash) and ``shoulder_flex`` (a torsional spring), the
 actuated ``elbow`` and the passive ``elbow_flex``, all hinges about z (the scene file's header
 lists the chain); the robot knows only the two motors' angles.
@@ -23,12 +23,12 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from lagless.control.arm import ArmKinematics
 from lagless.errors import ConfigError
+from lagless.systems.planar.arm_control import ArmKinematics
 from lagless.world.world import Contact, list_contacts
 
 if TYPE_CHECKING:
-    from lagless.world.curved import CurvedSurfaceParams
+    from lagless.systems.planar.world import CurvedSurfaceParams
 
 __all__ = ["ArmWorld"]
 
@@ -59,7 +59,7 @@ class ArmWorld:
     """The curved-surface scene's model and data, with cached ids and named accessors.
 
     model: a compiled curved-surface scene (from
-    :func:`~lagless.world.curved.build_curved_world`); params: the parameters it was built
+    :func:`~lagless.systems.planar.world.build_curved_world`); params: the parameters it was built
     with (for the start configuration; None: the defaults, ``CurvedSurfaceParams()``). The
     robot's own knowledge is :meth:`joint_positions` / :meth:`joint_velocities` (the two
     motors' encoders) and :meth:`tip_force_raw` (the force/torque sensor at the tip);
@@ -67,8 +67,8 @@ class ArmWorld:
     """
 
     def __init__(self, model: mujoco.MjModel, params: CurvedSurfaceParams | None = None) -> None:
-        if params is None:  # imported here: lagless.world.curved imports this module
-            from lagless.world.curved import CurvedSurfaceParams
+        if params is None:  # imported here: lagless.systems.planar.world imports this module
+            from lagless.systems.planar.world import CurvedSurfaceParams
 
             params = CurvedSurfaceParams()
         self.model = model

@@ -2,7 +2,7 @@
 
 Each disparity frame, a plane is searched in a small image region around the projection of
 the tool tip: the region's valid pixels are deprojected to 3-D points and a plane fitted by
-RANSAC (:func:`~lagless.estimation.ransac.fit_plane`). Its inlier ratio is the reliability
+RANSAC (:func:`~lagless.systems.planar.ransac.fit_plane`). Its inlier ratio is the reliability
 measure. The raw estimates are noisy, so both are low-pass filtered (first order, 1 Hz
 in the paper), which limits this source to quasi-static use.
 """
@@ -17,9 +17,9 @@ import numpy.typing as npt
 
 from lagless.config import check_range
 from lagless.errors import ConfigError
-from lagless.estimation.ransac import DegenerateInput, fit_plane
-from lagless.estimation.sources import NO_ESTIMATE, SourceEstimate
 from lagless.sensors.camera import StereoCameraModel
+from lagless.systems.planar.ransac import DegenerateInput, fit_plane
+from lagless.systems.planar.sources import NO_ESTIMATE, SourceEstimate
 
 __all__ = ["VisionFrame", "VisionPlaneSource"]
 
@@ -171,7 +171,7 @@ class VisionPlaneSource:
 
     def accept(self, t: float, frame: VisionFrame) -> None:
         """Take the outcome of one frame's :meth:`search` at time ``t`` [s] (it may have been
-        searched elsewhere, for example in a :class:`~lagless.estimation.VisionWorker`).
+        searched elsewhere, for example in a :class:`~lagless.systems.planar.vision_worker.VisionWorker`).
 
         A reliable frame moves the filter state towards its estimates by
         ``1 - exp(-2π f_c Δt)``, the exact discretisation of the first-order filter over

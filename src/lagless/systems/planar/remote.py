@@ -11,14 +11,17 @@ from __future__ import annotations
 import numpy as np
 
 from lagless.clock import Rate
-from lagless.control import ArmForceController
-from lagless.control.hybrid import HybridGains, hybrid_force
-from lagless.estimation import Frame, PlaneEstimator, VisionFrame, VisionWorker
 from lagless.link import Endpoint
 from lagless.messages import OperatorCommand, RobotState, TaskCommand
-from lagless.models import plane_update
-from lagless.sensors import ForceSensor, StereoCamera
-from lagless.world import ArmWorld
+from lagless.sensors import ForceSensor
+from lagless.systems.planar.arm_control import ArmForceController
+from lagless.systems.planar.arm_world import ArmWorld
+from lagless.systems.planar.hybrid import HybridGains, hybrid_force
+from lagless.systems.planar.plane_model import plane_update
+from lagless.systems.planar.selector import Frame, PlaneEstimator
+from lagless.systems.planar.stereo import StereoCamera
+from lagless.systems.planar.vision import VisionFrame
+from lagless.systems.planar.vision_worker import VisionWorker
 
 __all__ = ["PlaneRemoteSide"]
 
@@ -122,7 +125,8 @@ class PlaneRemoteSide:
     def capture(self, tick: int, t: float) -> None:
         """At the stereo rate: expose a disparity image, the tip where the encoders put it.
         A camera in this process gives it to the next estimation step; a
-        :class:`~lagless.estimation.VisionWorker` searches it meanwhile, and its outcome goes
+        :class:`~lagless.systems.planar.vision_worker.VisionWorker` searches it meanwhile,
+        and its outcome goes
         to the estimation step after the next exposure."""
         camera = self.camera
         if camera is None:

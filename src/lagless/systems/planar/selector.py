@@ -15,7 +15,8 @@ import numpy as np
 import numpy.typing as npt
 
 from lagless.config import check, param
-from lagless.estimation.sources import (
+from lagless.sensors.camera import StereoCameraModel
+from lagless.systems.planar.sources import (
     NO_ESTIMATE,
     HistorySource,
     SourceEstimate,
@@ -23,9 +24,8 @@ from lagless.estimation.sources import (
     force_normal,
     planar,
 )
-from lagless.estimation.trajectory import ContactBuffer
-from lagless.estimation.vision import VisionFrame, VisionPlaneSource
-from lagless.sensors.camera import StereoCameraModel
+from lagless.systems.planar.trajectory import ContactBuffer
+from lagless.systems.planar.vision import VisionFrame, VisionPlaneSource
 
 __all__ = ["Frame", "PlaneEstimate", "PlaneEstimator", "PlaneEstimatorParams", "Selection", "select"]
 

@@ -16,7 +16,7 @@ import numpy as np
 from lagless.config import check_range
 from lagless.messages import Message, ModelUpdate, Packet, TaskCommand
 from lagless.operators.device import HapticDevice
-from lagless.rendering import PlaneProxy
+from lagless.systems.planar.proxy import PlaneProxy
 
 __all__ = ["PLANE_MODEL", "PlaneFeedback", "parse_plane_update", "plane_update"]
 

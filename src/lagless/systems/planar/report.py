@@ -15,7 +15,7 @@ from lagless.clock import TICK, RunTiming
 from lagless.link import SimulatedLink
 from lagless.metrics import energy_generated, link_metrics, port_energy, rms
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure
-from lagless.world import ArmWorld
+from lagless.systems.planar.arm_world import ArmWorld
 
 __all__ = ["SOURCE_CODES", "willaert_result"]
 

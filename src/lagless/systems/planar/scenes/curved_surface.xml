@@ -6,7 +6,7 @@
   Everything moves in the horizontal plane z = 0.1 (the working height): the arm's joints all
   turn about world z, so gravity (-z) only loads the joints' constraints.
 
-  lagless.world.curved.build_curved_world loads this file with mujoco.MjSpec and overwrites
+  lagless.systems.planar.world.build_curved_world loads this file with mujoco.MjSpec and overwrites
   what CurvedSurfaceParams sets (timestep, surface pose, radius, friction and contact
   parameters, backlash, joint stiffness and damping, torque limits); the values below are
   placeholders matching the defaults. The rest (masses, link geometry, armature, viscous

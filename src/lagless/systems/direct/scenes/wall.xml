@@ -2,7 +2,7 @@
   The wall scene: a 3-DOF Cartesian robot (a carriage on three slide joints carrying a tool
   sphere) in front of a rigid wall. SI units throughout [m, kg, s, N].
 
-  lagless.world.wall.build_wall_world loads this file with mujoco.MjSpec and overwrites the
+  lagless.systems.direct.world.build_wall_world loads this file with mujoco.MjSpec and overwrites the
   values that WallParams sets (timestep, wall pose, wall contact parameters and friction,
   tool radius and mass, actuator limits); the values below are placeholders that match the
   WallParams defaults. The values it does not touch (joint range, damping and armature,
