@@ -11,17 +11,11 @@ import pytest
 
 from lagless import cli
 from lagless.cli import main
-from lagless.report import reproduce
-from lagless.report.reproduce import (
-    FELT_LEAD_KEY,
-    FELT_VISION_KEY,
-    PAPERS,
-    WILLAERT_FIGURES,
-    PaperReproduction,
-    felt_before_contact,
-    reproduce_willaert,
-    willaert_claims,
-)
+from lagless.report.reproduce import PaperReproduction
+from lagless.scenarios.papers import PAPERS
+from lagless.systems.planar import reproduce
+from lagless.systems.planar.claims import FELT_LEAD_KEY, FELT_VISION_KEY, felt_before_contact, willaert_claims
+from lagless.systems.planar.reproduce import WILLAERT_FIGURES, reproduce_willaert
 
 SHORT = ["duration=2"]
 

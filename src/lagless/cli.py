@@ -27,7 +27,7 @@ from lagless.tables import print_table
 __all__ = ["main"]
 
 _PAPERS = ("willaert", "xu", "space")
-"""The papers ``lagless reproduce`` knows: the keys of :data:`lagless.report.reproduce.PAPERS`
+"""The papers ``lagless reproduce`` knows: the keys of :data:`lagless.scenarios.papers.PAPERS`
 (named here so that building the parser does not import the plotting code)."""
 
 
@@ -269,7 +269,7 @@ def _cmd_merge(console: Console, folders: list[Path], out: Path | None, as_json:
 
 
 def _cmd_reproduce(console: Console, paper: str, out: Path | None, seed: int) -> None:
-    from lagless.report.reproduce import PAPERS
+    from lagless.scenarios.papers import PAPERS
 
     if paper not in PAPERS:
         raise ConfigError(f"unknown paper {paper!r}; papers: {', '.join(PAPERS)}")
