@@ -9,7 +9,9 @@ from lagless.messages import (
     OVERHEAD,
     PROTOCOL_VERSION,
     ModelUpdate,
+    NewestOnly,
     OperatorCommand,
+    Packet,
     RobotState,
     TaskCommand,
     decode,
@@ -114,3 +116,44 @@ def test_non_finite_values_are_refused():
         decode(bad)
     with pytest.raises(DecodeError, match="send time"):
         decode(encode(RobotState((0.0,) * 3, (0.0,) * 3, (0.0,) * 3), 1, float("inf")))
+
+
+# --- NewestOnly: the one newest-by-send-time filter of every side --------------------------------
+
+_KINDS = {"command": OperatorCommand, "state": RobotState}
+
+
+def _packet(kind: str, send_time: float) -> Packet:
+    zero = (0.0, 0.0, 0.0)
+    message = OperatorCommand(zero, zero, zero) if kind == "command" else RobotState(zero, zero, zero)
+    return Packet(seq=0, send_time=send_time, message=message, size=0)
+
+
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(sorted(_KINDS)), st.floats(-10.0, 10.0, allow_nan=False)),
+        max_size=40,
+    )
+)
+def test_newest_only_passes_exactly_the_packets_newer_than_all_passed_before(
+    arrivals: list[tuple[str, float]],
+) -> None:
+    kept = NewestOnly(OperatorCommand)
+    newest = float("-inf")
+    for kind, send_time in arrivals:
+        packet = _packet(kind, send_time)
+        expected = kind == "command" and send_time > newest  # the plain rule, written out
+        if expected:
+            newest = send_time
+        taken = kept.take(packet)
+        assert (taken is packet.message) if expected else (taken is None)
+    assert kept.newest_send_time == newest
+
+
+def test_newest_only_takes_several_kinds_with_one_clock_and_needs_one() -> None:
+    kept = NewestOnly[OperatorCommand | RobotState](OperatorCommand, RobotState)
+    assert kept.take(_packet("state", 1.0)) is not None
+    assert kept.take(_packet("command", 0.5)) is None  # older than the state before it
+    assert kept.take(_packet("command", 1.5)) is not None
+    with pytest.raises(ValueError, match="at least one"):
+        NewestOnly()

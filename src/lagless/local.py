@@ -22,7 +22,7 @@ import numpy as np
 
 from lagless.clock import Rate
 from lagless.link import Endpoint
-from lagless.messages import Message, OperatorCommand, Packet, RobotState
+from lagless.messages import Message, NewestOnly, OperatorCommand, Packet, RobotState
 from lagless.operators.device import HapticDevice
 
 __all__ = ["DirectFeedback", "Feedback", "LocalSide"]
@@ -54,13 +54,12 @@ class DirectFeedback:
 
     def __init__(self, force_scale: float = 1.0) -> None:
         self.force_scale = force_scale
-        self._newest = -np.inf
+        self._states = NewestOnly(RobotState)
         self._force = np.zeros(3)
 
     def on_packet(self, packet: Packet) -> None:
-        msg = packet.message
-        if isinstance(msg, RobotState) and packet.send_time > self._newest:
-            self._newest = packet.send_time
+        msg = self._states.take(packet)
+        if msg is not None:
             self._force = np.multiply(msg.force, self.force_scale)
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ import math
 import struct
 import zlib
 from dataclasses import dataclass
-from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar
+from typing import Any, ClassVar, Generic, NamedTuple, Protocol, TypeVar
 
 from lagless.errors import DecodeError
 
@@ -38,6 +38,7 @@ __all__ = [
     "PROTOCOL_VERSION",
     "Message",
     "ModelUpdate",
+    "NewestOnly",
     "OperatorCommand",
     "Packet",
     "RobotState",
@@ -90,6 +91,7 @@ class Message(Protocol):
 
 
 _M = TypeVar("_M", bound=type)
+_Kind = TypeVar("_Kind")
 _TYPES: dict[int, Any] = {}
 
 
@@ -265,6 +267,30 @@ class Packet(NamedTuple):
     send_time: float  # [s], the sender's clock
     message: Message
     size: int  # bytes on the wire
+
+
+class NewestOnly(Generic[_Kind]):
+    """Keeps only the newest messages of some kinds: a packet whose message is one of
+    ``kinds`` passes when it was sent after every packet that passed before it. One that a
+    newer packet overtook on the link (jitter, reordering, duplication) is stale and is
+    dropped, as is any message of another kind.
+
+    kinds: the message types to pass (the kind ``newest`` returns)
+    """
+
+    def __init__(self, *kinds: type[_Kind]) -> None:
+        if not kinds:
+            raise ValueError("NewestOnly needs at least one message type")
+        self.kinds = kinds
+        self.newest_send_time = -math.inf  # [s], the sender's clock
+
+    def take(self, packet: Packet) -> _Kind | None:
+        """``packet``'s message if it is of ``kinds`` and newer than all before; else None."""
+        msg = packet.message
+        if isinstance(msg, self.kinds) and packet.send_time > self.newest_send_time:
+            self.newest_send_time = packet.send_time
+            return msg
+        return None
 
 
 def encode(message: Message, seq: int, send_time: float) -> bytes:

@@ -18,7 +18,7 @@ import numpy as np
 from lagless.clock import Rate
 from lagless.control import CartesianController
 from lagless.link import Endpoint
-from lagless.messages import OperatorCommand, RobotState
+from lagless.messages import NewestOnly, OperatorCommand, RobotState
 from lagless.sensors import Encoders, ForceSensor
 from lagless.world import World
 
@@ -57,7 +57,7 @@ class RemoteSide:
         self.home = np.asarray(home, dtype=float)
         self.position_scale = position_scale
         self._home_xyz: list[float] = self.home.tolist()
-        self._newest = -np.inf
+        self._commands = NewestOnly(OperatorCommand)
         # Targets are kept as plain floats: they change every tick.
         self.target_position: tuple[float, ...] = tuple(self.home.tolist())
         self.target_velocity: tuple[float, ...] = (0.0, 0.0, 0.0)
@@ -71,9 +71,8 @@ class RemoteSide:
     def control(self, tick: int, t: float) -> None:
         """Before the physics step at ``t`` [s]: take commands, set actuator forces."""
         for packet in self.endpoint.receive(t):
-            msg = packet.message
-            if isinstance(msg, OperatorCommand) and packet.send_time > self._newest:
-                self._newest = packet.send_time
+            msg = self._commands.take(packet)
+            if msg is not None:
                 s = self.position_scale
                 (hx, hy, hz), (px, py, pz), (vx, vy, vz) = self._home_xyz, msg.position, msg.velocity
                 self.target_position = (hx + s * px, hy + s * py, hz + s * pz)

@@ -12,7 +12,7 @@ import numpy as np
 
 from lagless.clock import Rate
 from lagless.link import Endpoint
-from lagless.messages import OperatorCommand, RobotState, TaskCommand
+from lagless.messages import NewestOnly, OperatorCommand, RobotState, TaskCommand
 from lagless.sensors import ForceSensor
 from lagless.systems.planar.arm_control import ArmForceController
 from lagless.systems.planar.arm_world import ArmWorld
@@ -83,7 +83,7 @@ class PlaneRemoteSide:
         self.estimator_rate = Rate(1) if estimator_rate is None else estimator_rate
         self.origin = np.asarray(origin, dtype=float)[:2]
         self._height = float(world.tip_position()[2])  # the arm's working plane [m]
-        self._newest = -np.inf
+        self._tasks = NewestOnly[TaskCommand | OperatorCommand](TaskCommand, OperatorCommand)
         self.task_position = self.origin.copy()  # x_task, world x/y [m]
         self.task_force = np.zeros(2)  # F_task [N]
         self.task_in_contact = False
@@ -106,10 +106,9 @@ class PlaneRemoteSide:
     def control(self, tick: int, t: float) -> None:
         """Before the physics step: take the newest task, drive the motors."""
         for packet in self.endpoint.receive(t):
-            msg = packet.message
-            if not isinstance(msg, TaskCommand | OperatorCommand) or packet.send_time <= self._newest:
+            msg = self._tasks.take(packet)
+            if msg is None:
                 continue
-            self._newest = packet.send_time
             self.task_position = self.origin + np.array(msg.position[:2])
             if isinstance(msg, TaskCommand):
                 self.task_force = np.array(msg.force[:2])

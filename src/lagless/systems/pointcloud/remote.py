@@ -46,7 +46,7 @@ from lagless.codecs.stream import DepthStreamEncoder
 from lagless.config import check, param
 from lagless.control import CartesianController
 from lagless.link import Endpoint
-from lagless.messages import OperatorCommand
+from lagless.messages import NewestOnly, OperatorCommand
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.cloud_feedback import (
     CloudFrame,
@@ -243,7 +243,7 @@ class CloudRemoteSide:
         self.command = self.origin.copy()  # the position the controller is driving to now [m]
         self._target_velocity = np.zeros(3)
         self._master_force = np.zeros(3)
-        self._newest = -math.inf
+        self._commands = NewestOnly(OperatorCommand)
         self._last_contact = -math.inf  # when the tool last touched [s]
         self._surface_cache: tuple[int, FloatArray, tuple[FloatArray, FloatArray] | None] | None = None
         self._offset = 0.0  # eq. (13): depth of the master's command not followed, along n [m]
@@ -268,9 +268,8 @@ class CloudRemoteSide:
     def control(self, tick: int, t: float) -> None:
         """Take the newest command; drive the tool to it (eq. (13) in contact)."""
         for packet in self.endpoint.receive(t):
-            msg = packet.message
-            if isinstance(msg, OperatorCommand) and packet.send_time > self._newest:
-                self._newest = packet.send_time
+            msg = self._commands.take(packet)
+            if msg is not None:
                 self._target = self.origin + self.scale * np.array(msg.position)
                 self._target_velocity = self.scale * np.array(msg.velocity)
                 self._master_force = np.array(msg.force)

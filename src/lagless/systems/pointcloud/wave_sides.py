@@ -47,7 +47,7 @@ from lagless.control import CartesianController
 from lagless.errors import ConfigError, DecodeError
 from lagless.link import Endpoint
 from lagless.local import LocalSide
-from lagless.messages import Packet, Vec3, register_message
+from lagless.messages import NewestOnly, Packet, Vec3, register_message
 from lagless.operators.device import HapticDevice
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.wave_variables import (
@@ -130,15 +130,14 @@ class WaveMaster:
             raise ConfigError(f"force_scale must be > 0 (0 would cut the loop), got {force_scale!r}")
         self.position_scale = float(position_scale)
         self.force_scale = float(force_scale)
-        self._newest = -math.inf
+        self._waves = NewestOnly(WaveBackward)
         self.v_in = np.zeros(3)  # the held backward wave v_m [√W]
         self.u_out = np.zeros(3)  # the forward wave computed this tick, u_m [√W]
         self.port_force = np.zeros(3)  # F_m, the force of the master port [N], robot scale
 
     def on_packet(self, packet: Packet) -> None:
-        msg = packet.message
-        if isinstance(msg, WaveBackward) and packet.send_time > self._newest:
-            self._newest = packet.send_time
+        msg = self._waves.take(packet)
+        if msg is not None:
             self.v_in = np.array(msg.wave)
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
@@ -235,7 +234,7 @@ class WaveRemoteSide:
         self.wave_force = wave_force
         self._stiffness = controller.gains.stiffness
         self._damping = controller.gains.damping
-        self._newest = -math.inf
+        self._waves = NewestOnly(WaveForward)
         self.position, self.velocity = encoders.read()
         self.measured_force = np.zeros(3)
         self.u_in = np.zeros(3)  # the held forward wave u_s [√W]
@@ -252,9 +251,8 @@ class WaveRemoteSide:
     def control(self, tick: int, t: float) -> None:
         """Before the physics step at ``t`` [s]: take waves, drive the robot, send v_s."""
         for packet in self.endpoint.receive(t):
-            msg = packet.message
-            if isinstance(msg, WaveForward) and packet.send_time > self._newest:
-                self._newest = packet.send_time
+            msg = self._waves.take(packet)
+            if msg is not None:
                 self.u_in = np.array(msg.wave)
         b, u = self.impedance, self.wave_filter.step_inplace(self.u_in)
         if self.wave_force == "controller":

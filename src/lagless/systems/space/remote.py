@@ -26,7 +26,7 @@ import numpy.typing as npt
 from lagless.clock import Rate
 from lagless.errors import DecodeError
 from lagless.link import Endpoint
-from lagless.messages import OperatorCommand, RobotState, register_message
+from lagless.messages import NewestOnly, OperatorCommand, RobotState, register_message
 from lagless.systems.space.fiducial import FiducialTracker
 from lagless.systems.space.world import PodWorld
 
@@ -89,14 +89,13 @@ class PodRemoteSide:
         self._home = (x, y, z)  # the same as plain floats, for the per-tick arithmetic
         self.scale = float(position_scale)
         self.poses_sent = 0
-        self._newest = -math.inf
+        self._commands = NewestOnly(OperatorCommand)
 
     def control(self, tick: int, t: float) -> None:
         """Before the physics step: the newest command becomes the servo target."""
         for packet in self.endpoint.receive(t):
-            msg = packet.message
-            if isinstance(msg, OperatorCommand) and packet.send_time > self._newest:
-                self._newest = packet.send_time
+            msg = self._commands.take(packet)
+            if msg is not None:
                 s = self.scale
                 (x0, x1, x2), (h0, h1, h2) = msg.position, self._home
                 v0, v1, v2 = msg.velocity
