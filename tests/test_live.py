@@ -22,9 +22,8 @@ from lagless.config import apply_overrides
 from lagless.link import ChannelConfig, ChannelStats, SimulatedLink
 from lagless.live.loop_link import HOLD_LIMIT, LoopPipe
 from lagless.live.merge import merge_sides
-from lagless.live.start import StartAgreement, StartSync
-from lagless.messages import encode
-from lagless.safety import Heartbeat
+from lagless.live.start import StartAgreement
+from lagless.messages import Heartbeat, StartSync, encode
 from lagless.systems.direct.scenario import DirectScenario
 
 # These runs are paced by the wall clock on a machine shared with other work: a stall of the

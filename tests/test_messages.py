@@ -8,12 +8,18 @@ from lagless.errors import DecodeError, LaglessError
 from lagless.messages import (
     OVERHEAD,
     PROTOCOL_VERSION,
+    Heartbeat,
     ModelUpdate,
     NewestOnly,
     OperatorCommand,
     Packet,
+    PodPose,
     RobotState,
+    StartKind,
+    StartSync,
     TaskCommand,
+    WaveBackward,
+    WaveForward,
     decode,
     encode,
     message_types,
@@ -157,3 +163,55 @@ def test_newest_only_takes_several_kinds_with_one_clock_and_needs_one() -> None:
     assert kept.take(_packet("command", 1.5)) is not None
     with pytest.raises(ValueError, match="at least one"):
         NewestOnly()
+
+
+# --- one table: every type known to every process -----------------------------------------------
+
+
+def _one_of_each() -> list[object]:
+    from lagless.link.handshake_messages import Ping, Pong, Refusal, RefusalReason, Welcome
+
+    zero = (0.0, 0.0, 0.0)
+    return [
+        OperatorCommand((0.1, 0.2, 0.3), zero, zero),
+        RobotState(zero, (1.0, 2.0, 3.0), zero),
+        ModelUpdate("plane", 7, (1.0, 2.0), b"blob"),
+        TaskCommand((0.1, 0.0, 0.0), (0.0, 0.0, -2.0), True),
+        WaveForward((0.5, 0.0, 0.0)),
+        WaveBackward((0.0, -0.5, 0.0)),
+        PodPose(1.5, 0.2, -0.1, 0.3),
+        Welcome(bytes(range(16)), bytes(16)),
+        Refusal(RefusalReason.SCENARIO, bytes(16), "other scenario"),
+        Ping(3, 1.0, True),
+        Pong(3, 1.0, 1.1, 1.2, True),
+        StartSync(StartKind.START, 12.5),
+        Heartbeat(),
+    ]
+
+
+def test_every_message_type_is_in_the_table_under_its_own_id() -> None:
+    types = message_types()
+    assert sorted(types) == [1, 2, 3, 4, 10, 11, 12, 20, 21, 22, 23, 24, 25, 30]
+    assert all(cls.TYPE_ID == type_id for type_id, cls in types.items())
+    sampled = {type(m).TYPE_ID for m in _one_of_each()}
+    assert set(types) - sampled == {20}  # Hello is built by the handshake (test_handshake)
+
+
+def test_a_process_that_imports_only_the_messages_decodes_every_type() -> None:
+    import subprocess
+    import sys
+
+    packets = [encode(m, seq, 0.25 * seq).hex() for seq, m in enumerate(_one_of_each())]
+    child = (
+        "import sys\n"
+        "from lagless.messages import decode\n"
+        "assert not [m for m in sys.modules if m.startswith(('lagless.link', 'lagless.systems',"
+        " 'lagless.safety', 'lagless.live'))]\n"
+        "for text in sys.argv[1:]:\n"
+        "    print(repr(decode(bytes.fromhex(text)).message))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", child, *packets], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == [repr(m) for m in _one_of_each()]

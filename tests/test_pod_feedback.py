@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from lagless.clock import TICK
-from lagless.messages import Packet
+from lagless.messages import Packet, PodPose
 from lagless.systems.space.display import Display
 from lagless.systems.space.local_contact import ContactLaw, LocalContactModel, PodShape
 from lagless.systems.space.phantom.robot import VirtualRobot
@@ -15,7 +15,6 @@ from lagless.systems.space.pod import PodParams
 from lagless.systems.space.pod_feedback import PodFeedback
 from lagless.systems.space.pod_state import ButterworthVelocity
 from lagless.systems.space.propagation import PodPropagator
-from lagless.systems.space.remote import PodPose
 from lagless.systems.space.switching import ActiveModel, ModelSwitch
 
 DELAY = 0.5  # round trip [s]

@@ -9,9 +9,9 @@ import pytest
 from lagless.clock import Rate
 from lagless.errors import DecodeError
 from lagless.link import ChannelConfig, SimulatedLink
-from lagless.messages import OperatorCommand, RobotState, decode, encode
+from lagless.messages import OperatorCommand, PodPose, RobotState, decode, encode
 from lagless.systems.space.fiducial import FiducialParams, FiducialTracker
-from lagless.systems.space.remote import PodPose, PodRemoteSide
+from lagless.systems.space.remote import PodRemoteSide
 from lagless.systems.space.world import build_pod_world
 
 

@@ -17,12 +17,11 @@ from lagless.clock import TICK, Rate
 from lagless.control import CartesianController, CartesianGains
 from lagless.errors import ConfigError, DecodeError
 from lagless.link import ChannelConfig, ChannelStats, SimulatedLink
-from lagless.messages import OperatorCommand, Packet, decode, encode
+from lagless.messages import Heartbeat, OperatorCommand, Packet, decode, encode
 from lagless.safety import (
     CommandLimits,
     CommandWatchdog,
     Deadman,
-    Heartbeat,
     SafeCommandedSide,
     SafeRemoteSide,
     SafetyParams,

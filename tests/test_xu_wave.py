@@ -12,10 +12,9 @@ from hypothesis.extra.numpy import arrays
 from lagless.codecs.deadband import DeadbandCoder, deadband_exceeded
 from lagless.config import apply_overrides, describe
 from lagless.errors import ConfigError, DecodeError
-from lagless.messages import decode, encode, message_types
+from lagless.messages import WaveBackward, WaveForward, decode, encode, message_types
 from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, get_scenario
 from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
-from lagless.systems.pointcloud.wave_sides import WaveBackward, WaveForward
 from lagless.systems.pointcloud.wave_variables import (
     WaveFilter,
     master_port,

@@ -16,6 +16,14 @@ Decoding checks the length, the magic, the version, the type, the payload length
 CRC before it parses the payload, and refuses non-finite numbers. Anything wrong raises
 :class:`~lagless.errors.DecodeError`, never another exception.
 
+Every message type is in one table (:data:`_TABLE`, listed by :func:`message_types`): the
+teleoperation messages (:class:`OperatorCommand`, :class:`RobotState`, :class:`TaskCommand`,
+:class:`ModelUpdate`), the systems' own (:class:`WaveForward`, :class:`WaveBackward`,
+:class:`PodPose`), the live session's (:class:`StartSync`, :class:`Heartbeat`) and the
+handshake's, whose wire formats live in :mod:`lagless.link.handshake_messages`. Any process
+decodes any of them, whatever it imported. :class:`NewestOnly` keeps the newest messages of
+some kinds, as every side does with what it receives.
+
 Messages are plain slotted dataclasses, built and parsed a thousand times a second in
 each direction; they are not frozen because a frozen dataclass costs measurably more to
 construct (about 0.3 µs more per message). Treat them as read-only values.
@@ -23,10 +31,12 @@ construct (about 0.3 µs more per message). Treat them as read-only values.
 
 from __future__ import annotations
 
+import importlib
 import math
 import struct
 import zlib
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Any, ClassVar, Generic, NamedTuple, Protocol, TypeVar
 
 from lagless.errors import DecodeError
@@ -36,19 +46,24 @@ __all__ = [
     "MAX_PAYLOAD",
     "OVERHEAD",
     "PROTOCOL_VERSION",
+    "Heartbeat",
     "Message",
     "ModelUpdate",
     "NewestOnly",
     "OperatorCommand",
     "Packet",
+    "PodPose",
     "RobotState",
+    "StartKind",
+    "StartSync",
     "TaskCommand",
     "Vec3",
+    "WaveBackward",
+    "WaveForward",
     "decode",
     "encode",
     "message_types",
     "peek_header",
-    "register_message",
 ]
 
 PROTOCOL_VERSION = 1
@@ -90,25 +105,7 @@ class Message(Protocol):
         ...
 
 
-_M = TypeVar("_M", bound=type)
 _Kind = TypeVar("_Kind")
-_TYPES: dict[int, Any] = {}
-
-
-def register_message(cls: _M) -> _M:
-    """Class decorator: make a message type known to :func:`decode` by its ``TYPE_ID``."""
-    type_id = cls.TYPE_ID  # type: ignore[attr-defined]
-    if not 0 < type_id < 256:
-        raise ValueError(f"TYPE_ID must be in 1..255, got {type_id}")
-    if type_id in _TYPES and _TYPES[type_id] is not cls:
-        raise ValueError(f"TYPE_ID {type_id} is taken by {_TYPES[type_id].__name__}")
-    _TYPES[type_id] = cls
-    return cls
-
-
-def message_types() -> dict[int, Any]:
-    """The registered message types, by type id."""
-    return dict(_TYPES)
 
 
 def _finite(values: tuple[float, ...], what: str) -> None:
@@ -120,7 +117,6 @@ def _finite(values: tuple[float, ...], what: str) -> None:
 _VEC9 = struct.Struct("<9d")
 
 
-@register_message
 @dataclass(slots=True)
 class OperatorCommand:
     """The operator's device state, sent local → remote.
@@ -151,7 +147,6 @@ class OperatorCommand:
         return cls((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]), bool(v[9]))
 
 
-@register_message
 @dataclass(slots=True)
 class RobotState:
     """The remote robot's state and measured force, sent remote → local.
@@ -182,7 +177,6 @@ class RobotState:
 _TASK = struct.Struct("<6d?")
 
 
-@register_message
 @dataclass(slots=True)
 class TaskCommand:
     """The operator's task, sent local → remote in model-mediated teleoperation.
@@ -213,7 +207,6 @@ class TaskCommand:
 _UPDATE_HEAD = struct.Struct("<BII")  # name length, revision, number of float64 values
 
 
-@register_message
 @dataclass(slots=True)
 class ModelUpdate:
     """An environment-model update of any size, sent remote → local.
@@ -260,6 +253,140 @@ class ModelUpdate:
         return cls(name, revision, values, bytes(payload[data_at:]))
 
 
+# --- the point-cloud system's wave comparator (wave variables, both directions) ---------------
+
+_VEC3 = struct.Struct("<3d")
+
+
+def _wave_from_payload(name: str, payload: bytes) -> Vec3:
+    if len(payload) != _VEC3.size:
+        raise DecodeError(f"{name} payload is {len(payload)} bytes, expected {_VEC3.size}")
+    x, y, z = _VEC3.unpack(payload)
+    if not all(map(math.isfinite, (x, y, z))):
+        raise DecodeError(f"{name} holds a non-finite number")
+    return (x, y, z)
+
+
+@dataclass(slots=True)
+class WaveForward:
+    """One sample of the master's wave variable u_m (3 axes) [√W], sent local → remote."""
+
+    TYPE_ID: ClassVar[int] = 10
+
+    wave: Vec3
+
+    def payload(self) -> bytes:
+        return _VEC3.pack(*self.wave)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> WaveForward:
+        return cls(_wave_from_payload("WaveForward", payload))
+
+
+@dataclass(slots=True)
+class WaveBackward:
+    """One sample of the slave's wave variable v_s (3 axes) [√W], sent remote → local."""
+
+    TYPE_ID: ClassVar[int] = 11
+
+    wave: Vec3
+
+    def payload(self) -> bytes:
+        return _VEC3.pack(*self.wave)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> WaveBackward:
+        return cls(_wave_from_payload("WaveBackward", payload))
+
+
+# --- the space system: the tracked pod's pose, remote -> local ----------------------------------
+
+_POSE = struct.Struct("<4d")
+
+
+@dataclass(slots=True)
+class PodPose:
+    """One fiducial pose of the pod, remote → local: the capture time [s] (remote clock),
+    the position in the world frame [m] and the yaw [rad]."""
+
+    TYPE_ID: ClassVar[int] = 12
+
+    t: float
+    x: float
+    y: float
+    yaw: float
+
+    def payload(self) -> bytes:
+        return _POSE.pack(self.t, self.x, self.y, self.yaw)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> PodPose:
+        if len(payload) != _POSE.size:
+            raise DecodeError(f"PodPose payload is {len(payload)} bytes, expected {_POSE.size}")
+        t, x, y, yaw = _POSE.unpack(payload)
+        if not all(math.isfinite(v) for v in (t, x, y, yaw)):
+            raise DecodeError("PodPose carries a non-finite value")
+        return cls(t, x, y, yaw)
+
+
+# --- the live session: the start agreement and the operator station's heartbeat ---------------
+
+_LAYOUT = struct.Struct("<Bd")
+
+
+class StartKind(IntEnum):
+    """What a :class:`StartSync` says."""
+
+    READY = 0  # local → remote: keys in use, waiting for a proposal
+    START = 1  # remote → local: tick 0 at ``time`` on the remote's clock
+    ACK = 2  # local → remote: will start at the remote's ``time``
+
+
+@dataclass(slots=True)
+class StartSync:
+    """A message of the start agreement (type id 25).
+
+    kind: READY, START or ACK
+    time: START and ACK: the instant of tick 0 on the remote side's clock [s]; READY: 0
+    """
+
+    TYPE_ID: ClassVar[int] = 25
+
+    kind: StartKind
+    time: float = 0.0
+
+    def payload(self) -> bytes:
+        return _LAYOUT.pack(int(self.kind), self.time)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> StartSync:
+        if len(payload) != _LAYOUT.size:
+            raise DecodeError(f"StartSync payload is {len(payload)} bytes, expected {_LAYOUT.size}")
+        kind, t = _LAYOUT.unpack(payload)
+        if kind not in StartKind._value2member_map_:
+            raise DecodeError(f"StartSync kind must be 0, 1 or 2, got {kind}")
+        if not math.isfinite(t):
+            raise DecodeError("StartSync time is not finite")
+        return cls(StartKind(kind), t)
+
+
+@dataclass(slots=True)
+class Heartbeat:
+    """A liveness message, local → remote: "the operator station is alive". No payload; its
+    header's send time orders it (a heartbeat older than the newest one is ignored)."""
+
+    TYPE_ID: ClassVar[int] = 30
+
+    def payload(self) -> bytes:
+        return b""
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> Heartbeat:
+        if payload:
+            raise DecodeError(f"Heartbeat payload is {len(payload)} bytes, expected 0")
+        return cls()
+
+
 class Packet(NamedTuple):
     """A decoded packet."""
 
@@ -293,6 +420,46 @@ class NewestOnly(Generic[_Kind]):
         return None
 
 
+# --- every message type, one table ------------------------------------------------------------
+
+_HANDSHAKE = "lagless.link.handshake_messages"  # the session handshake's own wire formats
+_TABLE: dict[int, tuple[str, str]] = {
+    1: (__name__, "OperatorCommand"),
+    2: (__name__, "RobotState"),
+    3: (__name__, "ModelUpdate"),
+    4: (__name__, "TaskCommand"),
+    10: (__name__, "WaveForward"),
+    11: (__name__, "WaveBackward"),
+    12: (__name__, "PodPose"),
+    20: (_HANDSHAKE, "Hello"),
+    21: (_HANDSHAKE, "Welcome"),
+    22: (_HANDSHAKE, "Refusal"),
+    23: (_HANDSHAKE, "Ping"),
+    24: (_HANDSHAKE, "Pong"),
+    25: (__name__, "StartSync"),
+    30: (__name__, "Heartbeat"),
+}
+"""Every message type by its type id: the module and class that define it. :func:`decode`
+knows them all whatever the process imported; a module named here is imported the first
+time a packet of its type arrives."""
+_TYPES: dict[int, Any] = {}  # the classes of the table looked up so far, by type id
+
+
+def _message_type(type_id: int) -> Any | None:
+    """The class of ``type_id`` (importing its module if need be), or None if it has none."""
+    cls = _TYPES.get(type_id)
+    if cls is None and type_id in _TABLE:
+        module, name = _TABLE[type_id]
+        cls = getattr(importlib.import_module(module), name)
+        _TYPES[type_id] = cls
+    return cls
+
+
+def message_types() -> dict[int, Any]:
+    """Every message type, by type id."""
+    return {type_id: _message_type(type_id) for type_id in _TABLE}
+
+
 def encode(message: Message, seq: int, send_time: float) -> bytes:
     """The packet bytes of ``message`` with sequence number ``seq`` and send time [s]."""
     payload = message.payload()
@@ -313,9 +480,9 @@ def decode(data: bytes) -> Packet:
         raise DecodeError(f"bad magic {magic!r}, expected {MAGIC!r}")
     if version != PROTOCOL_VERSION:
         raise DecodeError(f"unsupported protocol version {version}, this side speaks {PROTOCOL_VERSION}")
-    cls = _TYPES.get(type_id)
+    cls = _TYPES.get(type_id) or _message_type(type_id)
     if cls is None:
-        raise DecodeError(f"unknown message type {type_id}; known: {sorted(_TYPES)}")
+        raise DecodeError(f"unknown message type {type_id}; known: {sorted(_TABLE)}")
     if length > MAX_PAYLOAD:
         raise DecodeError(f"declared payload of {length} bytes exceeds MAX_PAYLOAD ({MAX_PAYLOAD})")
     if n != OVERHEAD + length:

@@ -66,7 +66,6 @@ from lagless.messages import (
     Message,
     Packet,
     decode,
-    register_message,
 )
 from lagless.operators.device import DeviceParams
 
@@ -307,7 +306,6 @@ _HELLO = struct.Struct("<BB16s32sB3dddB")
 _U32 = struct.Struct("<I")
 
 
-@register_message
 @dataclass(slots=True)
 class Hello:
     """A side's introduction; it opens the handshake and is sent until answered.
@@ -420,7 +418,6 @@ def _inflate_config(blob: bytes, digest: bytes) -> str:
 _WELCOME = struct.Struct("<16s16s")
 
 
-@register_message
 @dataclass(slots=True)
 class Welcome:
     """The answer to an accepted Hello.
@@ -450,7 +447,6 @@ class Welcome:
 _REFUSAL = struct.Struct("<B16sH")
 
 
-@register_message
 @dataclass(slots=True)
 class Refusal:
     """The answer to a refused Hello.
@@ -499,7 +495,6 @@ _PING = struct.Struct("<Id?")
 _PONG = struct.Struct("<I3d?")
 
 
-@register_message
 @dataclass(slots=True)
 class Ping:
     """A clock probe.
@@ -528,7 +523,6 @@ class Ping:
         return cls(pid, t0, bool(done))
 
 
-@register_message
 @dataclass(slots=True)
 class Pong:
     """The answer to a :class:`Ping`; its receive time is t3.

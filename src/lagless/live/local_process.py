@@ -10,7 +10,7 @@ with the same key file and the same scenario settings (``--delay``, ``--loss``,
 whose settings differ, on both sides, naming the parameters. The local half is built by
 the scenario's own function (for ``direct``, :class:`~lagless.systems.direct.scenario.DirectLocalHalf`:
 the simulated operator, the haptic device and the local side, as in a simulated run), and
-the local side also sends a :class:`~lagless.safety.Heartbeat` every 50 ms (20 Hz), which
+the local side also sends a :class:`~lagless.messages.Heartbeat` every 50 ms (20 Hz), which
 keeps the remote side's watchdog content however rarely commands are sent.
 """
 
@@ -23,8 +23,8 @@ from lagless.link import ChannelStats
 from lagless.live.loop_link import LoopEndpoint
 from lagless.live.options import ServeOptions
 from lagless.live.registry import LiveScenario, LocalHalf
+from lagless.messages import Heartbeat
 from lagless.results import MetricValue
-from lagless.safety import Heartbeat
 
 __all__ = ["HEARTBEAT_RATE", "LocalLoop", "serve_local"]
 

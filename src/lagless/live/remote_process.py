@@ -13,7 +13,7 @@ watchdog, which holds the robot softly when commands and heartbeats stop for 0.2
 operator's deadman switch, and hard limits on speed, acceleration, workspace and force). A
 model-mediated side keeps its own control step, fed with the safe target
 (:class:`~lagless.safety.SafeCommandedSide`; ``xu_exploration``). The remote side sends a
-:class:`~lagless.safety.Heartbeat` every 50 ms too, so that the local side can tell a silent
+:class:`~lagless.messages.Heartbeat` every 50 ms too, so that the local side can tell a silent
 link from a remote side with nothing to send.
 
 Besides the scenario's series the remote side records ``safety_state`` (0 active,
@@ -30,8 +30,9 @@ from lagless.live.local_process import HEARTBEAT_RATE
 from lagless.live.loop_link import LoopEndpoint
 from lagless.live.options import ServeOptions
 from lagless.live.registry import LiveScenario, RemoteHalf
+from lagless.messages import Heartbeat
 from lagless.results import MetricValue
-from lagless.safety import Heartbeat, SafeCommandedSide, SafeRemoteSide, SafetyParams, SafetyState
+from lagless.safety import SafeCommandedSide, SafeRemoteSide, SafetyParams, SafetyState
 
 __all__ = ["RemoteLoop", "serve_remote"]
 

@@ -41,8 +41,8 @@ from lagless.link import (
     is_handshake_message,
 )
 from lagless.link.handshake import RefusalReason, decode_handshake
-from lagless.live.start import StartAgreement, StartSync
-from lagless.messages import Message, decode, encode
+from lagless.live.start import StartAgreement
+from lagless.messages import Message, StartSync, decode, encode
 
 __all__ = ["KEY_MISMATCH_PACKETS", "LiveSession", "SessionClock", "open_session"]
 

@@ -24,54 +24,11 @@ delay, so that a re-proposal reaches the local side before the one it replaces i
 from __future__ import annotations
 
 import math
-import struct
-from dataclasses import dataclass
-from enum import IntEnum
-from typing import ClassVar
 
-from lagless.errors import ConfigError, DecodeError
-from lagless.messages import register_message
+from lagless.errors import ConfigError
+from lagless.messages import StartKind, StartSync
 
-__all__ = ["StartAgreement", "StartKind", "StartSync"]
-
-_LAYOUT = struct.Struct("<Bd")
-
-
-class StartKind(IntEnum):
-    """What a :class:`StartSync` says."""
-
-    READY = 0  # local → remote: keys in use, waiting for a proposal
-    START = 1  # remote → local: tick 0 at ``time`` on the remote's clock
-    ACK = 2  # local → remote: will start at the remote's ``time``
-
-
-@register_message
-@dataclass(slots=True)
-class StartSync:
-    """A message of the start agreement (type id 25).
-
-    kind: READY, START or ACK
-    time: START and ACK: the instant of tick 0 on the remote side's clock [s]; READY: 0
-    """
-
-    TYPE_ID: ClassVar[int] = 25
-
-    kind: StartKind
-    time: float = 0.0
-
-    def payload(self) -> bytes:
-        return _LAYOUT.pack(int(self.kind), self.time)
-
-    @classmethod
-    def from_payload(cls, payload: bytes) -> StartSync:
-        if len(payload) != _LAYOUT.size:
-            raise DecodeError(f"StartSync payload is {len(payload)} bytes, expected {_LAYOUT.size}")
-        kind, t = _LAYOUT.unpack(payload)
-        if kind not in StartKind._value2member_map_:
-            raise DecodeError(f"StartSync kind must be 0, 1 or 2, got {kind}")
-        if not math.isfinite(t):
-            raise DecodeError("StartSync time is not finite")
-        return cls(StartKind(kind), t)
+__all__ = ["StartAgreement"]
 
 
 class StartAgreement:

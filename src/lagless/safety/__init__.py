@@ -3,7 +3,7 @@
 * :class:`CommandWatchdog` (:mod:`~lagless.safety.watchdog`): when valid commands stop for
   longer than ``timeout`` (0.25 s) the robot holds where it is, softly (200 N/m, at most
   10 N); when they return the target ramps back to the operator with a minimum-jerk blend
-  (at least 0.5 s, at most 0.1 m/s), then follows again. :class:`Heartbeat` (type id 30)
+  (at least 0.5 s, at most 0.1 m/s), then follows again. :class:`~lagless.messages.Heartbeat` (type id 30)
   keeps it alive between rare commands.
 * :class:`Deadman` (:mod:`~lagless.safety.deadman`): the ``enable`` field of every
   :class:`~lagless.messages.OperatorCommand`; released, the robot holds at once, and
@@ -19,15 +19,15 @@
   control step of its own (a model-mediated side), which it keeps, feeding it the safe
   target as its command and making its force safe before the drives.
 
-Each module's docstring gives its defaults and the reasons for them. Importing this package
-registers the :class:`Heartbeat` message type.
+Each module's docstring gives its defaults and the reasons for them. The liveness message,
+:class:`~lagless.messages.Heartbeat`, is one of the core's messages.
 """
 
 from lagless.safety.commanded import CommandedSide, SafeCommandedSide
 from lagless.safety.deadman import Deadman
 from lagless.safety.limits import CommandLimits, LimitState, clamp_norm, is_finite3
 from lagless.safety.side import Actuated, CartesianSide, SafeRemoteSide, SafetyParams
-from lagless.safety.watchdog import CommandWatchdog, Heartbeat, SafeTarget, SafetyState, WatchdogParams
+from lagless.safety.watchdog import CommandWatchdog, SafeTarget, SafetyState, WatchdogParams
 
 __all__ = [
     "Actuated",
@@ -36,7 +36,6 @@ __all__ = [
     "CommandWatchdog",
     "CommandedSide",
     "Deadman",
-    "Heartbeat",
     "LimitState",
     "SafeCommandedSide",
     "SafeRemoteSide",

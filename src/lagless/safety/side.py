@@ -26,8 +26,7 @@ Plugging it into a scenario (``scenarios/direct.py`` shape)::
 
 A scenario config can hold ``safety: SafetyParams = group(SafetyParams)``; its parameters
 are then listed by ``lagless params`` and set with ``--set safety.watchdog.timeout=0.5``.
-The operator station must import :mod:`lagless.safety` to send a :class:`Heartbeat`, and
-the remote side to decode one (this module registers it). While wrapped, the side's own
+While wrapped, the side's own
 ``target_position`` and ``target_velocity`` are not updated: read the wrapper's.
 """
 
@@ -46,10 +45,10 @@ from lagless.config import check, group, param
 from lagless.control import CartesianController
 from lagless.errors import ConfigError
 from lagless.link import Endpoint
-from lagless.messages import OperatorCommand, Packet
+from lagless.messages import Heartbeat, OperatorCommand, Packet
 from lagless.safety.deadman import Deadman
 from lagless.safety.limits import CommandLimits, LimitState, Vec3, is_finite3
-from lagless.safety.watchdog import CommandWatchdog, Heartbeat, SafeTarget, SafetyState, WatchdogParams
+from lagless.safety.watchdog import CommandWatchdog, SafeTarget, SafetyState, WatchdogParams
 
 __all__ = ["Actuated", "CartesianSide", "SafeRemoteSide", "SafetyParams"]
 

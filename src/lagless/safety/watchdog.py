@@ -1,7 +1,7 @@
 """The command watchdog: hold softly when commands stop, re-synchronise without a jump.
 
 Fed the arrival of every valid operator command (:meth:`CommandWatchdog.on_command`) and
-of every :class:`Heartbeat` (:meth:`CommandWatchdog.on_heartbeat`), and asked every control
+of every :class:`~lagless.messages.Heartbeat` (:meth:`CommandWatchdog.on_heartbeat`), and asked every control
 tick for the robot's target (:meth:`CommandWatchdog.target`), the watchdog is in one of
 three states (:class:`SafetyState`):
 
@@ -39,7 +39,7 @@ Defaults and why:
   operator can follow and abort; an offset of up to 27 mm takes the 0.5 s, a larger one
   proportionally longer (a 10 cm offset about 1.9 s).
 
-:class:`Heartbeat` (type id 30) is the liveness message for an operator station that sends
+:class:`~lagless.messages.Heartbeat` (type id 30) is the liveness message for an operator station that sends
 commands rarely: a heartbeat keeps the watchdog ``ACTIVE`` (on the last command) but never
 re-synchronises it after a hold, which takes a fresh command.
 """
@@ -49,34 +49,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import ClassVar, NamedTuple
+from typing import NamedTuple
 
 from lagless.config import check, param
-from lagless.errors import DecodeError
-from lagless.messages import register_message
 from lagless.safety.limits import Vec3, is_finite3
 
-__all__ = ["CommandWatchdog", "Heartbeat", "SafeTarget", "SafetyState", "WatchdogParams"]
+__all__ = ["CommandWatchdog", "SafeTarget", "SafetyState", "WatchdogParams"]
 
 _ZERO: Vec3 = (0.0, 0.0, 0.0)
-
-
-@register_message
-@dataclass(slots=True)
-class Heartbeat:
-    """A liveness message, local → remote: "the operator station is alive". No payload; its
-    header's send time orders it (a heartbeat older than the newest one is ignored)."""
-
-    TYPE_ID: ClassVar[int] = 30
-
-    def payload(self) -> bytes:
-        return b""
-
-    @classmethod
-    def from_payload(cls, payload: bytes) -> Heartbeat:
-        if payload:
-            raise DecodeError(f"Heartbeat payload is {len(payload)} bytes, expected 0")
-        return cls()
 
 
 class SafetyState(IntEnum):

@@ -35,19 +35,16 @@ device's peak-force saturation is likewise outside the wave.
 from __future__ import annotations
 
 import math
-import struct
-from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
 from lagless.clock import TICK, Rate
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.control import CartesianController
-from lagless.errors import ConfigError, DecodeError
+from lagless.errors import ConfigError
 from lagless.link import Endpoint
 from lagless.local import LocalSide
-from lagless.messages import NewestOnly, Packet, Vec3, register_message
+from lagless.messages import NewestOnly, Packet, WaveBackward, WaveForward
 from lagless.operators.device import HapticDevice
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.wave_variables import (
@@ -60,54 +57,10 @@ from lagless.systems.pointcloud.wave_variables import (
 )
 from lagless.world import World
 
-__all__ = ["WAVE_FORCES", "WaveBackward", "WaveForward", "WaveLocalSide", "WaveMaster", "WaveRemoteSide"]
+__all__ = ["WAVE_FORCES", "WaveLocalSide", "WaveMaster", "WaveRemoteSide"]
 
-_VEC3 = struct.Struct("<3d")
 WAVE_FORCES = ("controller", "sensor")
 """Which force the slave returns in its wave: its PD controller's, or its force sensor's."""
-
-
-def _wave_from_payload(name: str, payload: bytes) -> Vec3:
-    if len(payload) != _VEC3.size:
-        raise DecodeError(f"{name} payload is {len(payload)} bytes, expected {_VEC3.size}")
-    x, y, z = _VEC3.unpack(payload)
-    if not all(map(math.isfinite, (x, y, z))):
-        raise DecodeError(f"{name} holds a non-finite number")
-    return (x, y, z)
-
-
-@register_message
-@dataclass(slots=True)
-class WaveForward:
-    """One sample of the master's wave variable u_m (3 axes) [√W], sent local → remote."""
-
-    TYPE_ID: ClassVar[int] = 10
-
-    wave: Vec3
-
-    def payload(self) -> bytes:
-        return _VEC3.pack(*self.wave)
-
-    @classmethod
-    def from_payload(cls, payload: bytes) -> WaveForward:
-        return cls(_wave_from_payload("WaveForward", payload))
-
-
-@register_message
-@dataclass(slots=True)
-class WaveBackward:
-    """One sample of the slave's wave variable v_s (3 axes) [√W], sent remote → local."""
-
-    TYPE_ID: ClassVar[int] = 11
-
-    wave: Vec3
-
-    def payload(self) -> bytes:
-        return _VEC3.pack(*self.wave)
-
-    @classmethod
-    def from_payload(cls, payload: bytes) -> WaveBackward:
-        return cls(_wave_from_payload("WaveBackward", payload))
 
 
 class WaveMaster:

@@ -35,7 +35,7 @@ import numpy.typing as npt
 
 from lagless.clock import TICK
 from lagless.errors import ConfigError
-from lagless.messages import Message, OperatorCommand, Packet, RobotState
+from lagless.messages import Message, OperatorCommand, Packet, PodPose, RobotState
 from lagless.operators.device import HapticDevice
 from lagless.systems.space.display import Display, PodView
 from lagless.systems.space.fiducial import FiducialReading
@@ -50,7 +50,6 @@ from lagless.systems.space.propagation import (
     PodPrediction,
     PodPropagator,
 )
-from lagless.systems.space.remote import PodPose
 from lagless.systems.space.switching import ActiveModel, ModelSwitch
 
 __all__ = ["PodFeedback"]

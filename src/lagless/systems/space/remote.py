@@ -15,50 +15,16 @@ round trip; everything it learns of the remote site is these two messages.
 
 from __future__ import annotations
 
-import math
-import struct
-from dataclasses import dataclass
-from typing import ClassVar
-
 import numpy as np
 import numpy.typing as npt
 
 from lagless.clock import Rate
-from lagless.errors import DecodeError
 from lagless.link import Endpoint
-from lagless.messages import NewestOnly, OperatorCommand, RobotState, register_message
+from lagless.messages import NewestOnly, OperatorCommand, PodPose, RobotState
 from lagless.systems.space.fiducial import FiducialTracker
 from lagless.systems.space.world import PodWorld
 
-__all__ = ["PodPose", "PodRemoteSide"]
-
-_POSE = struct.Struct("<4d")
-
-
-@register_message
-@dataclass(slots=True)
-class PodPose:
-    """One fiducial pose of the pod, remote → local: the capture time [s] (remote clock),
-    the position in the world frame [m] and the yaw [rad]."""
-
-    TYPE_ID: ClassVar[int] = 12
-
-    t: float
-    x: float
-    y: float
-    yaw: float
-
-    def payload(self) -> bytes:
-        return _POSE.pack(self.t, self.x, self.y, self.yaw)
-
-    @classmethod
-    def from_payload(cls, payload: bytes) -> PodPose:
-        if len(payload) != _POSE.size:
-            raise DecodeError(f"PodPose payload is {len(payload)} bytes, expected {_POSE.size}")
-        t, x, y, yaw = _POSE.unpack(payload)
-        if not all(math.isfinite(v) for v in (t, x, y, yaw)):
-            raise DecodeError("PodPose carries a non-finite value")
-        return cls(t, x, y, yaw)
+__all__ = ["PodRemoteSide"]
 
 
 class PodRemoteSide:
