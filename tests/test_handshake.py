@@ -62,8 +62,8 @@ class _Config:
 
 
 CONFIG = _Config()
-OMEGA = Capabilities.from_device(device_preset("omega6"))
-OMNI = Capabilities.from_device(device_preset("omni"))
+OMEGA = device_preset("omega6").capabilities()
+OMNI = device_preset("omni").capabilities()
 
 
 def _nonce(i: int) -> bytes:

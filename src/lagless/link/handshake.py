@@ -30,8 +30,9 @@ Ping): route the peer's handshake messages (:func:`is_handshake_message`) to it 
 what ``step`` returns for as long as the session lasts, so that a peer whose last packet
 was lost can end too.
 
-The messages, their layouts and the config digest are in
-:mod:`lagless.link.handshake_messages` (re-exported here).
+The messages and their layouts are in :mod:`lagless.link.handshake_messages`, the config
+digest in :mod:`lagless.link.session_config` and the capabilities in
+:mod:`lagless.link.capabilities` (re-exported here).
 
 Nonces come from :func:`secrets.token_bytes` unless given (tests give them, for
 determinism); :attr:`HandshakeResult.session_nonces` (the local side's first) are what
@@ -50,27 +51,24 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from lagless.errors import ConfigError, LinkError
+from lagless.link.capabilities import Capabilities, CapabilityRange
 from lagless.link.clocksync import ClockEstimator, ClockSample, one_way_delay
 from lagless.link.handshake_messages import (
     DIGEST_SIZE,
     HANDSHAKE_TYPES,
     NONCE_SIZE,
     ROLES,
-    Capabilities,
-    CapabilityRange,
     Hello,
     Ping,
     Pong,
     Refusal,
     RefusalReason,
     Welcome,
-    config_digest,
-    config_json,
     decode_handshake,
-    differing_parameters,
     is_handshake_message,
     one_line,
 )
+from lagless.link.session_config import config_digest, config_json, differing_parameters
 from lagless.messages import PROTOCOL_VERSION, Message
 
 __all__ = [

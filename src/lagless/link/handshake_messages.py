@@ -1,5 +1,6 @@
-"""The messages of the session handshake (:mod:`lagless.link.handshake`), the canonical config
-digest, and the device capabilities that a Hello announces.
+"""The wire formats of the session handshake (:mod:`lagless.link.handshake`): Hello, Welcome,
+Refusal, Ping and Pong. The config digest is :mod:`lagless.link.session_config`'s, the
+device capabilities a Hello announces :mod:`lagless.link.capabilities`'.
 
 Config: a Hello carries the SHA-256 digest of the canonical JSON of the config
 (:func:`config_json`: ``as_dict``, sorted keys, no spaces) and, zlib-compressed, the
@@ -46,19 +47,17 @@ does not match its digest or inflates past :data:`MAX_CONFIG_JSON`; anything wro
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
 import struct
 import zlib
-from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any, ClassVar
 
-from lagless.config import as_dict
 from lagless.errors import ConfigError, DecodeError
+from lagless.link.capabilities import Capabilities
 from lagless.messages import (
     HEADER_SIZE,
     OVERHEAD,
@@ -67,7 +66,6 @@ from lagless.messages import (
     Packet,
     decode,
 )
-from lagless.operators.device import DeviceParams
 
 __all__ = [
     "DIGEST_SIZE",
@@ -76,19 +74,13 @@ __all__ = [
     "MAX_TEXT",
     "NONCE_SIZE",
     "ROLES",
-    "Capabilities",
-    "CapabilityRange",
     "Hello",
     "Ping",
     "Pong",
     "Refusal",
     "RefusalReason",
     "Welcome",
-    "config_digest",
-    "config_json",
     "decode_handshake",
-    "differing_parameters",
-    "flat_parameters",
     "is_handshake_message",
     "one_line",
 ]
@@ -125,162 +117,11 @@ _SENT_REASONS = frozenset(r for r in RefusalReason if r is not RefusalReason.TIM
 # -- config ---------------------------------------------------------------------------------
 
 
-def config_json(config: object) -> str:
-    """The canonical JSON of ``config`` (a scenario config dataclass, through
-    :func:`lagless.config.as_dict`, or a mapping): sorted keys, no spaces, ASCII."""
-    if isinstance(config, Mapping):
-        values: Any = dict(config)
-    elif dataclasses.is_dataclass(config) and not isinstance(config, type):
-        values = as_dict(config)
-    else:
-        raise ConfigError(f"config must be a config dataclass or a mapping, got {type(config).__name__}")
-    try:
-        return json.dumps(values, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"config cannot be written as canonical JSON: {exc}") from None
-
-
-def config_digest(config: object) -> bytes:
-    """SHA-256 of :func:`config_json` of ``config`` (32 bytes)."""
-    return hashlib.sha256(config_json(config).encode("ascii")).digest()
-
-
-def flat_parameters(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A nested config dict as ``{"group.name": value}``, the names ``--set`` takes."""
-    flat: dict[str, Any] = {}
-    for key, value in values.items():
-        name = prefix + str(key)
-        if isinstance(value, Mapping):
-            flat.update(flat_parameters(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
-
-
-def differing_parameters(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
-    """The dotted names of the parameters that differ (in value or type) or that only one of
-    the config dicts ``a`` and ``b`` has, sorted."""
-    fa, fb = flat_parameters(a), flat_parameters(b)
-    return sorted(
-        k
-        for k in fa.keys() | fb.keys()
-        if k not in fa or k not in fb or type(fa[k]) is not type(fb[k]) or fa[k] != fb[k]
-    )
-
-
 def _reject_constant(name: str) -> Any:
     raise ValueError(f"non-finite number {name}")
 
 
 # -- capabilities ---------------------------------------------------------------------------
-
-
-def _positive_finite(value: object) -> bool:
-    return (
-        isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0
-    )
-
-
-@dataclass(frozen=True)
-class Capabilities:
-    """What a side's haptic device can do, announced in its Hello (in the spirit of the
-    IEEE 1918.1.1 haptic capability exchange).
-
-    dof: degrees of freedom, 1..255
-    workspace: half-extents of the box-shaped workspace [m], each > 0
-    max_force: peak force [N], > 0
-    max_stiffness: the highest stable virtual stiffness [N/m], > 0
-    """
-
-    dof: int
-    workspace: Vec3
-    max_force: float
-    max_stiffness: float
-
-    def __post_init__(self) -> None:
-        if isinstance(self.dof, bool) or not isinstance(self.dof, int) or not 1 <= self.dof <= 255:
-            raise ConfigError(f"capabilities dof must be a whole number in 1..255, got {self.dof!r}")
-        if len(self.workspace) != 3 or not all(map(_positive_finite, self.workspace)):
-            raise ConfigError(
-                f"capabilities workspace must be three half-extents > 0 m, got {self.workspace!r}"
-            )
-        object.__setattr__(self, "workspace", tuple(self.workspace))
-        if not _positive_finite(self.max_force):
-            raise ConfigError(f"capabilities max_force must be finite and > 0 N, got {self.max_force!r}")
-        if not _positive_finite(self.max_stiffness):
-            raise ConfigError(
-                f"capabilities max_stiffness must be finite and > 0 N/m, got {self.max_stiffness!r}"
-            )
-
-    @classmethod
-    def from_device(cls, device: DeviceParams, dof: int = 3) -> Capabilities:
-        """The capabilities of ``device``, with ``dof`` degrees of freedom (the device model
-        is a translational point: 3)."""
-        return cls(dof, device.workspace, device.max_force, device.max_stiffness)
-
-
-def _bound(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value) or value < 0:
-        raise ConfigError(f"{name} must be a number >= 0, got {value!r}")
-    return float(value)
-
-
-@dataclass(frozen=True)
-class CapabilityRange:
-    """The capabilities a side requires of its peer's device; every bound is inclusive.
-
-    min_dof, max_dof: range of degrees of freedom
-    min_workspace: the smallest half-extent accepted along x, y, z [m]
-    min_force, max_force: range of the peer's max force [N]
-    min_stiffness, max_stiffness: range of the peer's max stiffness [N/m]
-    """
-
-    min_dof: int = 1
-    max_dof: int = 255
-    min_workspace: Vec3 = (0.0, 0.0, 0.0)
-    min_force: float = 0.0
-    max_force: float = math.inf
-    min_stiffness: float = 0.0
-    max_stiffness: float = math.inf
-
-    def __post_init__(self) -> None:
-        for name in ("min_dof", "max_dof"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 255:
-                raise ConfigError(f"{name} must be a whole number in 1..255, got {v!r}")
-        if len(self.min_workspace) != 3:
-            raise ConfigError(f"min_workspace must be three half-extents [m], got {self.min_workspace!r}")
-        for axis, v in zip("xyz", self.min_workspace, strict=True):
-            if not math.isfinite(_bound(f"min_workspace {axis}", v)):
-                raise ConfigError(f"min_workspace {axis} must be finite, got {v!r}")
-        for low, high in (
-            ("min_dof", "max_dof"),
-            ("min_force", "max_force"),
-            ("min_stiffness", "max_stiffness"),
-        ):
-            lo, hi = _bound(low, getattr(self, low)), _bound(high, getattr(self, high))
-            if lo > hi:
-                raise ConfigError(f"{low} ({lo:g}) must not exceed {high} ({hi:g})")
-
-    def violation(self, caps: Capabilities) -> str | None:
-        """The first requirement ``caps`` misses, in words, or None."""
-        if caps.dof < self.min_dof:
-            return f"at least {self.min_dof} DoF, has {caps.dof}"
-        if caps.dof > self.max_dof:
-            return f"at most {self.max_dof} DoF, has {caps.dof}"
-        for axis, need, has in zip("xyz", self.min_workspace, caps.workspace, strict=True):
-            if has < need:
-                return f"a workspace half-extent of at least {need:g} m along {axis}, has {has:g} m"
-        checks = (
-            ("max_force", caps.max_force, self.min_force, self.max_force, "N"),
-            ("max_stiffness", caps.max_stiffness, self.min_stiffness, self.max_stiffness, "N/m"),
-        )
-        for name, has, low, high, unit in checks:
-            if has < low:
-                return f"{name} >= {low:g} {unit}, has {has:g} {unit}"
-            if has > high:
-                return f"{name} <= {high:g} {unit}, has {has:g} {unit}"
-        return None
 
 
 # -- messages -------------------------------------------------------------------------------

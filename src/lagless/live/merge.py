@@ -28,7 +28,7 @@ import numpy as np
 
 from lagless.config import apply_overrides
 from lagless.errors import ConfigError, DecodeError
-from lagless.link.handshake_messages import differing_parameters, flat_parameters
+from lagless.link.session_config import differing_parameters, flat_parameters
 from lagless.live.registry import get_servable
 from lagless.results import MetricValue, RunResult
 

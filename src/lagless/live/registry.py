@@ -61,7 +61,7 @@ def _direct() -> LiveScenario:
 
     def capabilities(config: direct.DirectConfig, side: str) -> Capabilities:
         if side == "local":
-            return Capabilities.from_device(device_preset(config.device))
+            return device_preset(config.device).capabilities()
         # The robot: three slides, their travel, the drive rating, the position stiffness.
         travel = (JOINT_RANGE, JOINT_RANGE, JOINT_RANGE)
         return Capabilities(3, travel, config.robot_force_limit, config.robot_stiffness)

@@ -26,6 +26,7 @@ import numpy.typing as npt
 
 from lagless.errors import ConfigError
 from lagless.jit import array3, kernel
+from lagless.link.capabilities import Capabilities
 
 __all__ = ["DEVICE_PRESETS", "DeviceParams", "HapticDevice", "device_preset", "device_step", "saturated"]
 
@@ -62,6 +63,11 @@ class DeviceParams:
             raise ConfigError(f"device workspace must be three half-extents > 0 m, got {self.workspace}")
         if not self.max_stiffness > 0:
             raise ConfigError(f"device max_stiffness must be > 0 N/m, got {self.max_stiffness}")
+
+    def capabilities(self, dof: int = 3) -> Capabilities:
+        """What this device announces in a live session's Hello, with ``dof`` degrees of
+        freedom (the device model is a translational point: 3)."""
+        return Capabilities(dof, self.workspace, self.max_force, self.max_stiffness)
 
 
 DEVICE_PRESETS: dict[str, DeviceParams] = {

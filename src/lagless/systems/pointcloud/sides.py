@@ -69,7 +69,7 @@ def xu_capabilities(config: XuConfig, side: str) -> Capabilities:
     """What ``side``'s device can do: the operator's haptic device, or the robot (three
     slides, their travel, the drive rating, the position stiffness)."""
     if side == "local":
-        return Capabilities.from_device(preset(config.device))
+        return preset(config.device).capabilities()
     return Capabilities(3, _WORKSPACE, config.scene.force_limit, config.slave.stiffness)
 
 
