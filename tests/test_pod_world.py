@@ -411,3 +411,23 @@ def test_a_designated_catching_face_is_the_only_one_that_catches() -> None:
         outcomes.append((world.caught, world.impacts[0].angle_error))
     assert outcomes[0] == (True, pytest.approx(0.0, abs=1e-9))
     assert outcomes[1] == (False, pytest.approx(math.pi / 2, abs=1e-9))
+
+
+@pytest.mark.parametrize("effector", ["gripper", "pad"])
+@pytest.mark.parametrize("width", [0.11, 0.2])
+def test_the_declared_cad_is_the_built_world_by_default(effector: str, width: float) -> None:
+    """The operator's a priori description (systems.space.cad) and the simulated world agree
+    when no mismatch is asked for: the local model's shapes and compliance are the world's."""
+    from lagless.systems.space.cad import FACE_POINTS, declared_contact, declared_shape
+
+    params = PodWorldParams(effector=effector, pod_width=width)
+    world = build_pod_world(params)
+    m = world.model
+    shape = declared_shape(params)
+    assert shape.pod_half == tuple(float(s) for s in m.geom("pod_hull").size)
+    plate = "gripper_plate" if effector == "gripper" else "pad"
+    assert shape.effector_half == tuple(float(s) for s in m.geom(plate).size)
+    assert shape.height == float(m.body("pod").pos[2])
+    law = declared_contact(params)
+    stiffness = params.gripper_stiffness if effector == "gripper" else params.pad_stiffness
+    assert law.stiffness * FACE_POINTS == pytest.approx(stiffness, rel=1e-12)

@@ -39,11 +39,12 @@ from lagless.operators import DEVICE_PRESETS, HapticDevice, OperatorParams, devi
 from lagless.recorder import Recorder
 from lagless.scenarios.loop import Hand, OperatorLoop
 from lagless.split_run import run_split, split_window
+from lagless.systems.space.cad import declared_contact, declared_shape
 from lagless.systems.space.display import Display
 from lagless.systems.space.fiducial import FiducialParams, FiducialReading, FiducialTracker
 from lagless.systems.space.fixtures import FixtureParams, catching_fixtures
 from lagless.systems.space.interceptor import DeviceMapping
-from lagless.systems.space.local_contact import ContactLaw, LocalContactModel, PodShape
+from lagless.systems.space.local_contact import LocalContactModel
 from lagless.systems.space.phantom.robot import VirtualRobot
 from lagless.systems.space.pod import PodParams
 from lagless.systems.space.pod_feedback import PodFeedback
@@ -88,9 +89,6 @@ paper's T_d / T_s steps per sample: the baseline)."""
 ESTIMATORS = ("butterworth", "ukf")
 """The pod-state estimators: the paper's finite difference with a 0.75 Hz Butterworth, and
 the unscented Kalman filter on eq. (1)."""
-
-_EFFECTOR_GEOM = {"gripper": "gripper_plate", "pad": "pad"}
-_FACE_POINTS = 4  # a face-on contact's points in both engines: the effector face's corners
 
 
 @dataclass(frozen=True)
@@ -245,26 +243,6 @@ def make_estimator(name: str, setup: TrialSetup) -> PodStateEstimator:
     raise ConfigError(f"unknown estimator {name!r}; estimators: {', '.join(ESTIMATORS)}")
 
 
-def _local_model(world: PodWorld, setup: TrialSetup, pod: PodParams) -> LocalContactModel:
-    """The local contact model with the a priori shapes (the paper's CAD models) and the
-    effector's nominal compliance, shared over its face's contact points."""
-    m, p = world.model, setup.world
-    hull = m.geom("pod_hull").size
-    effector = m.geom(_EFFECTOR_GEOM[p.effector]).size
-    height = float(m.body("pod").pos[2])
-    stiffness = p.gripper_stiffness if p.effector == "gripper" else p.pad_stiffness
-    damping = p.gripper_damping if p.effector == "gripper" else p.pad_damping
-    law = ContactLaw(
-        stiffness=stiffness / _FACE_POINTS, damping=damping / _FACE_POINTS, max_force=p.force_limit
-    )
-    shape = PodShape(
-        pod_half=(float(hull[0]), float(hull[1]), float(hull[2])),
-        effector_half=(float(effector[0]), float(effector[1]), float(effector[2])),
-        height=height,
-    )
-    return LocalContactModel(pod, law, shape)
-
-
 _LAYOUT = {
     "pod_true": 3,
     "pod_delayed": 2,
@@ -345,7 +323,7 @@ def run_trial(
         make_estimator(setup.estimator, setup),
         (PodPropagator if lp.propagation == "incremental" else PaperLoopPropagator)(pod, setup.delay),
         robot,
-        _local_model(world, setup, pod),
+        LocalContactModel(pod, declared_contact(setup.world), declared_shape(setup.world)),
         ModelSwitch(setup.delay),
         display,
         home,
