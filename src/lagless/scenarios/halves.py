@@ -8,16 +8,17 @@ A scenario that declares its halves runs in simulation by :func:`run_halves`, ov
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
 
-from lagless.clock import RunTiming, Scheduler, StepFn, ticks_for
+from lagless.clock import Rate, RunTiming, Scheduler, StepFn, ticks_for
 from lagless.recorder import Recorder
 from lagless.safety import CartesianSide
 from lagless.scenarios.base import ProgressFn
 
-__all__ = ["LocalHalf", "RemoteHalf", "Series", "run_halves", "schedule_robot_site"]
+__all__ = ["Extra", "LocalHalf", "RemoteHalf", "Series", "run_halves", "schedule_robot_site"]
 
 Series = dict[str, np.ndarray]
 
@@ -75,13 +76,29 @@ class _Side(Protocol):
     def sense(self, tick: int, t: float) -> None: ...
 
 
+Extra = tuple[str, Rate | str, StepFn]
+"""A component added to the robot site's schedule: its name, its rate and its step."""
+
+
 def schedule_robot_site(
-    scheduler: Scheduler, remote: _Side, world: _Stepped, control: StepFn | None = None
+    scheduler: Scheduler,
+    remote: _Side,
+    world: _Stepped,
+    control: StepFn | None = None,
+    *,
+    before_physics: Sequence[Extra] = (),
+    after_physics: Sequence[Extra] = (),
 ) -> None:
-    """Add a remote half's "remote_control" (``control``, default the remote side's own),
-    "world" (one physics step) and "remote_sense" to ``scheduler``, at the robot control rate."""
+    """Add the robot site's tick to ``scheduler``, in this order: "remote_control"
+    (``control``, default the remote side's own), the ``before_physics`` components, "world"
+    (one physics step), the ``after_physics`` components, "remote_sense"; the three named
+    ones at the robot control rate. Every scenario's robot site runs this schedule."""
     scheduler.add("remote_control", "robot_control", remote.control if control is None else control)
+    for name, rate, step in before_physics:
+        scheduler.add(name, rate, step)
     scheduler.add("world", "robot_control", lambda tick, t: world.step())
+    for name, rate, step in after_physics:
+        scheduler.add(name, rate, step)
     scheduler.add("remote_sense", "robot_control", remote.sense)
 
 

@@ -29,6 +29,7 @@ from lagless.operators import device_preset as preset
 from lagless.recorder import Recorder
 from lagless.results import RunResult
 from lagless.scenarios.base import ProgressFn
+from lagless.scenarios.halves import schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import ForceSensor
 from lagless.systems.planar.arm_control import ArmForceController
@@ -246,9 +247,6 @@ class _Willaert:
 
         hands = OperatorLoop(operator, local, config.operator.hand_mass)
 
-        def step_world(tick: int, t: float) -> None:
-            world.step()
-
         nan2 = [math.nan, math.nan]
 
         def reliable(key: str) -> list[float]:
@@ -314,10 +312,7 @@ class _Willaert:
         recorder = Recorder(n, layout, row)
         scheduler = Scheduler()
         hands.add_to(scheduler)
-        scheduler.add("remote_control", "robot_control", remote.control)
-        scheduler.add("world", "robot_control", step_world)
-        scheduler.add("camera", "stereo", remote.capture)
-        scheduler.add("remote_sense", "robot_control", remote.sense)
+        schedule_robot_site(scheduler, remote, world, after_physics=[("camera", "stereo", remote.capture)])
         scheduler.add("recorder", "haptics", lambda tick, t: recorder.sample(t))
 
         report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))

@@ -55,6 +55,7 @@ from lagless.operators import DEVICE_PRESETS, ContourOperator, HapticDevice, Ope
 from lagless.recorder import Recorder
 from lagless.results import RunResult
 from lagless.scenarios.base import ProgressFn
+from lagless.scenarios.halves import schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
@@ -191,9 +192,6 @@ class XuWave:
         remote.calibrate()
         hands = OperatorLoop(operator, local, config.operator.hand_mass)
 
-        def step_world(tick: int, t: float) -> None:
-            world.step()
-
         n = ticks_for(config.duration)
         layout = {
             "operator_position": 3,
@@ -234,9 +232,7 @@ class XuWave:
         recorder = Recorder(n, layout, row)
         scheduler = Scheduler()
         hands.add_to(scheduler)
-        scheduler.add("remote_control", "robot_control", remote.control)
-        scheduler.add("world", "robot_control", step_world)
-        scheduler.add("remote_sense", "robot_control", remote.sense)
+        schedule_robot_site(scheduler, remote, world)
         scheduler.add("recorder", "haptics", lambda tick, t: recorder.sample(t))
 
         report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))

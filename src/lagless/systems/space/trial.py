@@ -37,6 +37,7 @@ from lagless.link import SimulatedLink
 from lagless.local import LocalSide
 from lagless.operators import DEVICE_PRESETS, HapticDevice, OperatorParams, device_preset
 from lagless.recorder import Recorder
+from lagless.scenarios.halves import schedule_robot_site
 from lagless.scenarios.loop import Hand, OperatorLoop
 from lagless.split_run import run_split, split_window
 from lagless.systems.space.cad import declared_contact, declared_shape
@@ -369,14 +370,12 @@ def run_trial(
     robot_site = Scheduler() if window > 0 else operator_site  # unsplit: one scheduler, both sites
     hands.add_to(operator_site)
     operator_site.add("local_recorder", Rate(2), lambda tick, t: local_recorder.sample(t))
-    robot_site.add("remote_control", "robot_control", remote.control)
-    robot_site.add(
-        "launch",
-        "robot_control",
-        lambda tick, t: world.push(launch.velocity) if tick == launch_tick else None,
-    )
-    robot_site.add("world", "robot_control", lambda tick, t: world.step())
-    robot_site.add("remote_sense", "robot_control", remote.sense)
+
+    def launcher(tick: int, t: float) -> None:
+        if tick == launch_tick:
+            world.push(launch.velocity)
+
+    schedule_robot_site(robot_site, remote, world, before_physics=[("launch", "robot_control", launcher)])
     robot_site.add("remote_recorder", Rate(2), lambda tick, t: remote_recorder.sample(t))
     stop = None if should_stop is None else (lambda: should_stop(world, robot_site.time))
     report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))
