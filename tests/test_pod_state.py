@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 
 from lagless.clock import TICK
 from lagless.errors import ConfigError
+from lagless.systems.space.estimator_check import PodTruth, compare_estimators
 from lagless.systems.space.fiducial import FiducialParams, FiducialReading, FiducialTracker, wrap_angle
 from lagless.systems.space.pod import PodParams, free_pod_dynamics, pod_dynamics
 from lagless.systems.space.pod_state import (
@@ -24,12 +25,10 @@ from lagless.systems.space.pod_state import (
     ButterworthVelocity,
     PodStateEstimate,
     PodStateEstimator,
-    PodTruth,
     PodUKF,
     PodUKFParams,
     _SigmaBatchUKF,
     butterworth_coefficients,
-    compare_estimators,
     model_state,
 )
 
