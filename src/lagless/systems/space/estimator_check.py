@@ -15,7 +15,6 @@ from lagless.errors import ConfigError
 from lagless.systems.space.fiducial import FiducialReading
 from lagless.systems.space.pod_state import (
     ButterworthVelocity,
-    FloatArray,
     PodStateEstimate,
     PodStateEstimator,
     PodUKF,
