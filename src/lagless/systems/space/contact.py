@@ -32,6 +32,7 @@ from lagless.operators import OperatorParams
 from lagless.results import MetricValue, RunResult
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import Hand
+from lagless.systems.space.cad import EFFECTOR_HALF
 from lagless.systems.space.display import DISPLAY_MODES, Display
 from lagless.systems.space.fiducial import FiducialParams
 from lagless.systems.space.fixtures import FixtureParams
@@ -137,7 +138,7 @@ def _start(config: ContactConfig, home: np.ndarray) -> tuple[Launch, np.ndarray,
         return launch, normal, arrival + config.stop_time
     # side_push: the pod on the side of the pad's face along -along (its -x side when it faces
     # +y), level with the pad's body (half its depth behind the face)
-    pad_half_width, pad_half_depth = 0.03, 0.005  # the scene's pad (scenes/air_bearing_pod.xml)
+    pad_half_depth, pad_half_width, _ = EFFECTOR_HALF["pad"]  # the pad's drawing
     centre = home[:2] + along * (pad_half_width + config.gap + half) - normal * pad_half_depth
     direction = along
     return (
