@@ -81,3 +81,41 @@ def test_the_report_is_generic(module: str) -> None:
 def test_the_link_imports_no_part_above_it(module: str) -> None:
     above = ("lagless.operators", "lagless.systems", "lagless.scenarios", "lagless.live", "lagless.world")
     assert not [name for name in MODULES[module] if name.startswith(above)]
+
+
+ENTRY_MODULES = sorted(
+    m
+    for m in MODULES
+    if _system(m) and m.rsplit(".", 1)[1] in {"scenario", "willaert", "exploration", "wave_comparator",
+                                              "catching", "contact", "reproduce", "remote", "world"}
+) + sorted(REGISTRIES) + ["lagless.cli", "lagless.report", "lagless.messages"]  # fmt: skip
+
+
+def test_every_entry_module_imports_first_in_a_fresh_process() -> None:
+    """Import cycles show only when a module is the first of its cycle to be imported: each
+    entry module is imported with no lagless module loaded before it."""
+    import subprocess
+    import sys
+
+    child = (
+        "import importlib, sys\n"
+        "failed = []\n"
+        "for name in sys.argv[1:]:\n"
+        "    for loaded in [m for m in sys.modules if m == 'lagless' or m.startswith('lagless.')]:\n"
+        "        del sys.modules[loaded]\n"
+        "    try:\n"
+        "        importlib.import_module(name)\n"
+        "    except ImportError as exc:\n"
+        "        failed.append(f'{name}: {exc}')\n"
+        "print('\\n'.join(failed))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", child, *ENTRY_MODULES],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "", done.stdout
+    assert len(ENTRY_MODULES) > 20

@@ -45,7 +45,7 @@ from lagless.config import check, group, param
 from lagless.control import CartesianController
 from lagless.errors import ConfigError
 from lagless.link import Endpoint
-from lagless.messages import Heartbeat, OperatorCommand, Packet
+from lagless.messages import Heartbeat, NewestOnly, OperatorCommand, Packet
 from lagless.safety.deadman import Deadman
 from lagless.safety.limits import CommandLimits, LimitState, Vec3, is_finite3
 from lagless.safety.watchdog import CommandWatchdog, SafeTarget, SafetyState, WatchdogParams
@@ -160,7 +160,7 @@ class SafeRemoteSide:
         px, py, pz = _vec3(np.asarray(side.position, dtype=float))
         self.limit_state: LimitState = self.limits.start((px - hx, py - hy, pz - hz))
         self._newest_command = -math.inf
-        self._newest_heartbeat = -math.inf
+        self._heartbeats = NewestOnly(Heartbeat)
         self.stale_commands = 0  # commands older than the newest, ignored
         self.heartbeats = 0
         self.command: OperatorCommand | None = None
@@ -204,11 +204,11 @@ class SafeRemoteSide:
                     self.watchdog.on_command(t, target, velocity)
                 else:
                     self.watchdog.on_heartbeat(t)
-            elif isinstance(msg, Heartbeat) and packet.send_time > self._newest_heartbeat:
-                self._newest_heartbeat = packet.send_time
-                self.heartbeats += 1
-                self.watchdog.on_heartbeat(t)
-            elif not isinstance(msg, Heartbeat):
+            elif isinstance(msg, Heartbeat):
+                if self._heartbeats.take(packet) is not None:
+                    self.heartbeats += 1
+                    self.watchdog.on_heartbeat(t)
+            else:
                 others.append(packet)
         return others
 
