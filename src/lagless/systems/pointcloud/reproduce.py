@@ -22,6 +22,7 @@ from lagless.codecs import default_codec, encode
 from lagless.config import apply_overrides
 from lagless.datasets import MissingData
 from lagless.report.claims import metric_text
+from lagless.report.reproduce import ProgressFactory
 from lagless.results import RunResult
 from lagless.scenarios import get_scenario
 
@@ -177,7 +178,7 @@ def _summary(run: RunResult, codec_ms: tuple[float, float, float, str], maps: st
 def reproduce_xu(
     out: Path,
     seed: int = 0,
-    on_progress_factory: object | None = None,
+    on_progress_factory: ProgressFactory | None = None,
     overrides: Sequence[str] = (),
 ) -> Path:
     """Run the experiment, write its outputs, figures and ``summary.md`` into ``out``;
@@ -185,8 +186,8 @@ def reproduce_xu(
     out = Path(out)
     scenario = get_scenario("xu_exploration")
     config = apply_overrides(scenario.default_config(), overrides)
-    factory = on_progress_factory or (lambda _description: nullcontext(None))
-    with factory(scenario.name) as update:  # type: ignore[operator]
+    factory: ProgressFactory = on_progress_factory or (lambda _description: nullcontext(None))
+    with factory(scenario.name) as update:
         run = scenario.run(config, seed=seed, on_progress=update)
     saved = run.save(out / scenario.name)
     for source, target in zip(_SOURCES, XU_FIGURES, strict=True):

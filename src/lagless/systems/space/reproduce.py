@@ -20,6 +20,7 @@ from pathlib import Path
 
 from lagless.config import apply_overrides
 from lagless.report.claims import metric_text
+from lagless.report.reproduce import ProgressFactory
 from lagless.results import RunResult
 from lagless.scenarios import get_scenario
 from lagless.systems.space.contact import CASES
@@ -172,20 +173,20 @@ def _summary(
 def reproduce_space(
     out: Path,
     seed: int = 0,
-    on_progress_factory: object | None = None,
+    on_progress_factory: ProgressFactory | None = None,
     overrides: Sequence[str] = (),
 ) -> Path:
     """Run the experiments, write their outputs, figures and ``summary.md`` into ``out``;
     returns the summary's path (see the module docstring). ``overrides`` apply to every run."""
     out = Path(out)
-    factory = on_progress_factory or (lambda _description: nullcontext(None))
+    factory: ProgressFactory = on_progress_factory or (lambda _description: nullcontext(None))
     catching_scenario = get_scenario("catching")
     catching: dict[tuple[str, float], RunResult] = {}
     for mode, delay in TABLE_I:
         config = apply_overrides(
             catching_scenario.default_config(), [*overrides, f"mode={mode}", f"delay={delay}"]
         )
-        with factory(f"catching, {mode}, {delay:g} s") as update:  # type: ignore[operator]
+        with factory(f"catching, {mode}, {delay:g} s") as update:
             run = catching_scenario.run(config, seed=seed, on_progress=update)
         run.save(out / f"catching_{mode}_{delay:g}s")
         catching[(mode, delay)] = run
@@ -193,7 +194,7 @@ def reproduce_space(
     contact: dict[str, RunResult] = {}
     for case in CASES:
         config = apply_overrides(contact_scenario.default_config(), [*overrides, f"case={case}"])
-        with factory(f"contact, {case}") as update:  # type: ignore[operator]
+        with factory(f"contact, {case}") as update:
             run = contact_scenario.run(config, seed=seed, on_progress=update)
         run.save(out / f"contact_{case}")
         contact[case] = run
