@@ -9,10 +9,11 @@ import pytest
 
 from lagless.config import apply_overrides
 from lagless.scenarios import get_scenario
-from lagless.systems.space.catching import SpaceCatching, _home, draw_launch
+from lagless.systems.space.catching import SpaceCatching, draw_launch
 from lagless.systems.space.interceptor import InterceptingOperator
 from lagless.systems.space.report import prediction_errors
 from lagless.systems.space.trial import make_estimator, pod_params, replay_predictions, run_trial
+from lagless.systems.space.world import robot_home
 
 
 def _catching(*overrides: str, seed: int = 1):
@@ -39,7 +40,7 @@ def test_the_on_line_prediction_equals_its_replay_and_is_near_the_truth() -> Non
     are within a few centimetres of the true pod (the paper: 0.9-1.6 cm RMSE at 1 s)."""
     scenario = SpaceCatching()
     config = apply_overrides(scenario.default_config(), ["delay=1", "trials=1"])
-    home = _home(config)
+    home = robot_home(config.world)
     rng = np.random.default_rng(5)
     draw, trial = rng.spawn(2)
     launch = draw_launch(config, home, draw)

@@ -51,7 +51,7 @@ from lagless.systems.space.trial import (
     setup_of,
     trial_progress,
 )
-from lagless.systems.space.world import PodWorld, PodWorldParams
+from lagless.systems.space.world import PodWorld, PodWorldParams, robot_home
 
 __all__ = ["CatchingConfig", "SpaceCatching", "draw_launch"]
 
@@ -211,7 +211,7 @@ class SpaceCatching:
     ) -> RunResult:
         rng = np.random.default_rng(seed)
         setup = config.setup()
-        home = _home(config)
+        home = robot_home(config.world)
         records: list[list[TrialRecord]] = []  # per trial, its attempts
         for trial in range(config.trials):
             attempts: list[TrialRecord] = []
@@ -239,11 +239,3 @@ class SpaceCatching:
         result = catching_result(self.name, as_dict(config), seed, config, records)
         result.timing = records[0][0].timing  # the first attempt's (its component costs, if profiled)
         return result
-
-
-def _home(config: CatchingConfig) -> np.ndarray:
-    """The robot's home position (3,) [m] in the world built from ``config``."""
-    from lagless.systems.space.world import build_pod_world
-
-    home: np.ndarray = build_pod_world(config.world).home.copy()
-    return home

@@ -57,7 +57,7 @@ from lagless.systems.space.trial import (
     setup_of,
     trial_progress,
 )
-from lagless.systems.space.world import PodWorldParams, build_pod_world
+from lagless.systems.space.world import PodWorldParams, robot_home
 
 __all__ = ["CASES", "ContactConfig", "SpaceContact"]
 
@@ -176,7 +176,7 @@ class SpaceContact:
     ) -> RunResult:
         rng = np.random.default_rng(seed)
         setup = config.setup()
-        home = build_pod_world(config.world).home.copy()
+        home = robot_home(config.world)
         launch, direction, push_at = _start(config, home)
         reaches = contact_plan(config, direction, push_at)
         end = reaches[-1].start + reaches[-1].duration + 1.0

@@ -255,9 +255,9 @@ def catching_result(
 ) -> RunResult:
     """The catching run's result: Table I's counts, the RMSEs, the first trial's series."""
     from lagless.systems.space.catching import attempt_outcome, contact_line
-    from lagless.systems.space.world import build_pod_world
+    from lagless.systems.space.world import robot_home
 
-    home = build_pod_world(config.world).home
+    home = robot_home(config.world)
     contact_y = contact_line(config, home)
     attempts = [r for trial in trials for r in trial]
     last = [attempt_outcome(t[-1]) for t in trials]
