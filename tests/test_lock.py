@@ -72,11 +72,12 @@ def test_every_pin_is_exact_and_hashed() -> None:
     _, pins = lock.read_lock(text)
     for name in ("numpy", "mujoco", "mypy", "pip", "setuptools", "uv"):
         assert name in pins, name
-    entries = [e for e in text.split("\n") if e and not e.startswith((" ", "#"))]
+    lines = text.split("\n")
+    entries = [k for k, line in enumerate(lines) if line and not line.startswith((" ", "#"))]
     assert len(entries) == sum(len(p) for p in pins.values())
-    # Every entry is followed by at least one sha256 (pip's --require-hashes needs them all).
-    blocks = text.split(" \\\n    --hash=sha256:")
-    assert len(blocks) >= len(entries) + 1
+    # Every entry continues onto a sha256 line (pip's --require-hashes needs one for each).
+    for k in entries:
+        assert lines[k].endswith(" \\") and lines[k + 1].startswith("    --hash=sha256:"), lines[k]
 
 
 def test_the_test_environment_is_the_lock() -> None:
