@@ -9,9 +9,9 @@ the stream codecs (IPPP, an I-frame every 10 frames, as in the paper's test of 4
 the 5 consecutive Redwood frames played forwards and backwards (0 1 2 3 4 3 2 1 0 1 ...), so
 that each frame follows a neighbour of its own (simplification: the paper's 40 frames are 5 s
 of its own camera, still, then moving slowly and fast). Where the recordings are absent, the
-frames are synthetic instead: depth ray cast in the curved-surface scene (MuJoCo) by a
-640x480 camera with the PrimeSense's optics (fx = fy = 525 px), the arm moving between
-frames, 1 mm Gaussian noise, and the result says so under ``data``.
+frames are synthetic instead: depth ray cast in the book-and-plank scene (MuJoCo) by a
+640x480 camera with the PrimeSense's optics (fx = fy = 525 px), the robot's carriage moving
+between frames, 1 mm Gaussian noise, and the result says so under ``data``.
 
 Each time is one call, :func:`~lagless.bench.timing.time_each` over passes of the frames
 after one pass not counted (warm-up): ``20 * repeat`` passes of the 160x120 maps (so that a
@@ -94,7 +94,7 @@ def _frames() -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray], str
     except MissingData as exc:
         full = synthetic_frames()
         maps = [to_paper_map(np.where(f > 0, f / 1000.0, np.nan)) for f in full]
-        return full, maps, full, f"synthetic: curved-surface scene, ray cast ({exc})"
+        return full, maps, full, f"synthetic: book-and-plank scene, ray cast ({exc})"
 
 
 def _image_row(codec: str, frames: list[np.ndarray], repeat: int) -> dict[str, Any]:
