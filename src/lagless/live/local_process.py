@@ -22,7 +22,7 @@ from lagless.clock import Rate, Scheduler
 from lagless.link import ChannelStats
 from lagless.live.loop_link import LoopEndpoint
 from lagless.live.options import ServeOptions
-from lagless.live.registry import LiveScenario, LocalHalf
+from lagless.live.registry import LocalHalf, Plan
 from lagless.messages import Heartbeat
 from lagless.results import MetricValue
 
@@ -36,18 +36,25 @@ timeout of 0.25 s."""
 class LocalLoop:
     """The local half of a scenario with the heartbeat, ready to be scheduled.
 
-    entry: the scenario's live declaration
+    entry: the scenario's plan
     config: the scenario's config
     endpoint: the local side's loop endpoint
+    rngs: the local half's generators (:attr:`~lagless.run.Streams.local`)
     """
 
     side = "local"
 
-    def __init__(self, entry: LiveScenario, config: object, endpoint: LoopEndpoint) -> None:
+    def __init__(
+        self,
+        entry: Plan,
+        config: object,
+        endpoint: LoopEndpoint,
+        rngs: tuple[np.random.Generator, ...] = (),
+    ) -> None:
         self.entry = entry
         self.config = config
         self.endpoint = endpoint
-        self.half: LocalHalf = entry.build_local(config, endpoint)
+        self.half: LocalHalf = entry.build_local(config, endpoint, rngs, True)
         self.layout = dict(self.half.layout)
         self.units: dict[str, str] = {}  # of the series added here: none
         self.heartbeats = 0

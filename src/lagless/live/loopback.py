@@ -33,8 +33,8 @@ from lagless.live.remote_process import RemoteLoop
 from lagless.live.serve import inbound_channel, live_metrics
 from lagless.live.session import LiveSession, SessionClock, open_session
 from lagless.metrics import link_metrics
-from lagless.recorder import Recorder
 from lagless.results import MetricValue, RunResult
+from lagless.run import record_site
 from lagless.safety import SafetyParams
 
 __all__ = ["LoopbackRun", "free_tcp_endpoint", "run_loopback"]
@@ -124,8 +124,8 @@ def run_loopback(
     live = LiveParams(SafetyParams() if safety is None else safety)
     key = None if psk is None else SecretBytes(psk)
     agreed = ServeOptions("remote", scenario, endpoint, "listen", config, live, seed, session, key).agreed()
-    remote_in, remote_rng, sensor_rng = inbound_channel(entry, config, "remote", seed, forward)
-    local_in, local_rng, _ = inbound_channel(entry, config, "local", seed, backward)
+    remote_in, remote_rng, remote_rngs = inbound_channel(entry, config, "remote", seed, forward)
+    local_in, local_rng, local_rngs = inbound_channel(entry, config, "local", seed, backward)
 
     remote_pipe = ZenohPipe(endpoint, mode="listen", side="remote", session=session)
     local_pipe: ZenohPipe | None = None
@@ -135,16 +135,18 @@ def run_loopback(
         carrier: PacketPipe = local_pipe if tap is None else _Tapped(local_pipe, tap)
         remote_ep = LoopEndpoint(LoopPipe(remote_pipe, remote_in, remote_rng))
         local_ep = LoopEndpoint(LoopPipe(carrier, local_in, local_rng))
-        remote = RemoteLoop(entry, config, remote_ep, sensor_rng, live.safety)
+        remote = RemoteLoop(entry, config, remote_ep, remote_rngs, live.safety)
         opened.append(remote)
-        local = LocalLoop(entry, config, local_ep)
+        local = LocalLoop(entry, config, local_ep, local_rngs)
         opened.append(local)
         paced = PacedLoop()
-        local.schedule(paced.scheduler)
-        remote.schedule(paced.scheduler)
         n = ticks_for(config.duration)
-        recorder = Recorder(n, {**local.layout, **remote.layout}, lambda: local.row() + remote.row())
-        paced.scheduler.add("recorder", "haptics", lambda tick, t: recorder.sample(t))
+        local.schedule(paced.scheduler)
+        local_recorder = record_site(paced.scheduler, "local_recorder", local, config.duration, entry.record)
+        remote.schedule(paced.scheduler)
+        remote_recorder = record_site(
+            paced.scheduler, "remote_recorder", remote, config.duration, entry.record
+        )
         local_pipe.wait_for_peer(5.0)
         remote_pipe.wait_for_peer(5.0)
 
@@ -186,9 +188,11 @@ def run_loopback(
             local_pipe.close()
         remote_pipe.close()
 
-    t, series = recorder.result()
+    t, series = local_recorder.result()
+    remote_series = remote_recorder.result()[1]
     local.finish(series)
-    remote.finish(series)
+    remote.finish(remote_series)
+    series.update(remote_series)
     metrics: dict[str, MetricValue] = {
         **local.metrics(series),
         **remote.metrics(series),

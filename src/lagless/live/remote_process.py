@@ -29,7 +29,7 @@ from lagless.link import ChannelStats
 from lagless.live.local_process import HEARTBEAT_RATE
 from lagless.live.loop_link import LoopEndpoint
 from lagless.live.options import ServeOptions
-from lagless.live.registry import LiveScenario, RemoteHalf
+from lagless.live.registry import Plan, RemoteHalf
 from lagless.messages import Heartbeat
 from lagless.results import MetricValue
 from lagless.safety import SafeCommandedSide, SafeRemoteSide, SafetyParams, SafetyState
@@ -40,10 +40,10 @@ __all__ = ["RemoteLoop", "serve_remote"]
 class RemoteLoop:
     """The remote half of a scenario with the safety layer, ready to be scheduled.
 
-    entry: the scenario's live declaration
+    entry: the scenario's plan
     config: the scenario's config
     endpoint: the remote side's loop endpoint
-    sensor_rng: the generator of the sensors' noise
+    rngs: the remote half's generators (:attr:`~lagless.run.Streams.remote`)
     safety: the safety layer's parameters
     """
 
@@ -51,16 +51,16 @@ class RemoteLoop:
 
     def __init__(
         self,
-        entry: LiveScenario,
+        entry: Plan,
         config: object,
         endpoint: LoopEndpoint,
-        sensor_rng: np.random.Generator,
+        rngs: tuple[np.random.Generator, ...],
         safety: SafetyParams,
     ) -> None:
         self.entry = entry
         self.config = config
         self.endpoint = endpoint
-        self.half: RemoteHalf = entry.build_remote(config, endpoint, sensor_rng)
+        self.half: RemoteHalf = entry.build_remote(config, endpoint, rngs)
         wrap = SafeCommandedSide if entry.own_control else SafeRemoteSide
         self.safe = wrap(self.half.remote, safety)  # type: ignore[arg-type]
         self.layout = {**self.half.layout, "safety_state": 1, "drive_force": 3}

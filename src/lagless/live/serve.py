@@ -40,15 +40,15 @@ from lagless.live.local_process import LocalLoop
 from lagless.live.loop_link import LoopEndpoint, LoopPipe, freshness_limit
 from lagless.live.options import ServeOptions
 from lagless.live.pacing import HAPTIC_SPIN_S, REMOTE_SPIN_S, PacedLoop
-from lagless.live.registry import LiveScenario, get_servable
+from lagless.live.registry import Plan, get_servable
 from lagless.live.remote_process import RemoteLoop
 from lagless.live.session import LiveSession, SessionClock, open_session
 from lagless.live.status import StatusLine
 from lagless.live.stop import stop_on_signals
 from lagless.metrics import link_metrics
 from lagless.priority import loop_priority
-from lagless.recorder import Recorder
 from lagless.results import MetricValue, RunResult, check_writable
+from lagless.run import record_site
 
 __all__ = ["SideLoop", "inbound_channel", "live_metrics", "serve", "side_result"]
 
@@ -77,16 +77,19 @@ def _stderr(line: str) -> None:
 
 
 def inbound_channel(
-    entry: LiveScenario, config: Any, side: str, seed: int, override: ChannelConfig | None = None
-) -> tuple[ChannelConfig, np.random.Generator, np.random.Generator]:
-    """(the channel that ``side`` receives on, its generator, the sensors' generator), as the
-    simulated run derives them from ``seed``: so the emulated draws are the simulated
-    link's draws of that direction."""
-    link_rng, sensor_rng = entry.streams(seed)
-    forward_rng, backward_rng = link_rng.spawn(2)  # as SimulatedLink spawns them
+    entry: Plan, config: Any, side: str, seed: int, override: ChannelConfig | None = None
+) -> tuple[ChannelConfig, np.random.Generator, tuple[np.random.Generator, ...]]:
+    """(the channel that ``side`` receives on, its generator, the side's half's generators),
+    as the simulated run derives them from ``seed``: so the emulated draws are the
+    simulated link's draws of that direction, and the half's draws the simulated half's."""
+    streams = entry.streams(seed)
+    forward_rng, backward_rng = streams.link.spawn(2)  # as SimulatedLink spawns them
     forward, backward = entry.link_configs(config)
-    channel, rng = (forward, forward_rng) if side == "remote" else (backward, backward_rng)
-    return (channel if override is None else override), rng, sensor_rng
+    if side == "remote":
+        channel, rng, own = forward, forward_rng, streams.remote
+    else:
+        channel, rng, own = backward, backward_rng, streams.local
+    return (channel if override is None else override), rng, own
 
 
 def _wait_for_peer(pipe: Any, stop: threading.Event, timeout: float | None) -> bool:
@@ -114,7 +117,7 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
     name = f"lagless serve {side}"
     if options.out is not None:
         check_writable(options.out)
-    inbound, rng, sensor_rng = inbound_channel(entry, config, side, options.seed, options.impairments)
+    inbound, rng, own_rngs = inbound_channel(entry, config, side, options.seed, options.impairments)
     n = ticks_for(config.duration)
     with stop_on_signals() as stop:
         pipe = ZenohPipe(
@@ -129,13 +132,12 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
         try:
             endpoint = LoopEndpoint(LoopPipe(pipe, inbound, rng))
             if side == "remote":
-                loop = RemoteLoop(entry, config, endpoint, sensor_rng, options.live.safety)
+                loop = RemoteLoop(entry, config, endpoint, own_rngs, options.live.safety)
             else:
-                loop = LocalLoop(entry, config, endpoint)
+                loop = LocalLoop(entry, config, endpoint, own_rngs)
             paced = PacedLoop(REMOTE_SPIN_S if side == "remote" else HAPTIC_SPIN_S)
             loop.schedule(paced.scheduler)
-            recorder = Recorder(n, loop.layout, loop.row)
-            paced.scheduler.add("recorder", "haptics", lambda tick, t: recorder.sample(t))
+            recorder = record_site(paced.scheduler, f"{side}_recorder", loop, config.duration, entry.record)
             status = StatusLine(
                 side, endpoint, paced.meter, interval=options.status_interval, extra=loop.status
             )
@@ -235,7 +237,7 @@ def live_metrics(timing: RunTiming, endpoint: LoopEndpoint, session: LiveSession
 
 
 def side_result(
-    entry: LiveScenario,
+    entry: Plan,
     options: ServeOptions,
     loop: SideLoop,
     t: np.ndarray,

@@ -1,6 +1,6 @@
 """The registered scenarios, by name, and the scenario contract every system builds on.
 
-The systems' scenario modules import this package's contract (:mod:`.base`, :mod:`.halves`,
+The systems' scenario modules import this package's contract (:mod:`.base`,
 :mod:`.loop`), so the registry imports them only when asked for the scenarios: a system's
 module imports first in any process without a cycle.
 """

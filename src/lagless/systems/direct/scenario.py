@@ -25,9 +25,9 @@ import numpy as np
 from lagless.clock import TICK, Rate, Scheduler, StepFn
 from lagless.config import as_dict, check, group, param
 from lagless.control import CartesianController, CartesianGains
-from lagless.link import ChannelConfig, Endpoint, SimulatedLink
+from lagless.link import Capabilities, ChannelConfig, Endpoint
 from lagless.local import DirectFeedback, LocalSide
-from lagless.metrics import link_metrics, operator_port_metrics, rms, timing_metrics
+from lagless.metrics import operator_port_metrics, rms
 from lagless.operators import (
     DEVICE_PRESETS,
     HapticDevice,
@@ -37,12 +37,12 @@ from lagless.operators import (
     device_preset,
 )
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult, narrowed
+from lagless.run import HalfDefaults, Plan, Streams, run_plan, schedule_robot_site
 from lagless.scenarios.base import ProgressFn
-from lagless.scenarios.halves import run_halves, schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.direct.remote import RemoteSide
-from lagless.systems.direct.world import WallParams, build_wall_world
+from lagless.systems.direct.world import JOINT_RANGE, WallParams, build_wall_world
 from lagless.world import World
 
 __all__ = [
@@ -50,7 +50,9 @@ __all__ = [
     "DirectLocalHalf",
     "DirectRemoteHalf",
     "DirectScenario",
+    "direct_capabilities",
     "direct_link_configs",
+    "direct_plan",
     "direct_result",
     "direct_streams",
     "operator_metrics",
@@ -98,11 +100,10 @@ class DirectConfig:
         Rate.from_hz(self.state_rate)
 
 
-def direct_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """The (link, sensor) generators of a run with ``seed``; the link's generator gives each
-    direction its own child, as :class:`~lagless.link.SimulatedLink` spawns them."""
+def direct_streams(seed: int) -> Streams:
+    """The streams of a run with ``seed``: the link's, and the force sensor's noise."""
     link_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
-    return link_rng, sensor_rng
+    return Streams(link_rng, (sensor_rng,))
 
 
 def direct_link_configs(config: DirectConfig) -> tuple[ChannelConfig, ChannelConfig]:
@@ -112,7 +113,16 @@ def direct_link_configs(config: DirectConfig) -> tuple[ChannelConfig, ChannelCon
     return channel, channel
 
 
-class DirectRemoteHalf:
+def direct_capabilities(config: DirectConfig, side: str) -> Capabilities:
+    """What ``side``'s device can do: the operator's haptic device, or the robot (three
+    slides, their travel, the drive rating, the position stiffness)."""
+    if side == "local":
+        return device_preset(config.device).capabilities()
+    travel = (JOINT_RANGE, JOINT_RANGE, JOINT_RANGE)
+    return Capabilities(3, travel, config.robot_force_limit, config.robot_stiffness)
+
+
+class DirectRemoteHalf(HalfDefaults):
     """The robot site of ``direct``: the wall world, the robot's sensors and the remote side.
 
     config: the scenario's parameters
@@ -153,7 +163,7 @@ class DirectRemoteHalf:
         self.remote.calibrate()
 
     def schedule(self, scheduler: Scheduler, control: StepFn | None = None) -> None:
-        """The robot site's components (:func:`~lagless.scenarios.halves.schedule_robot_site`)."""
+        """The robot site's components (:func:`~lagless.run.schedule_robot_site`)."""
         schedule_robot_site(scheduler, self.remote, self.world, control)
 
     def row(self) -> list[float]:
@@ -169,11 +179,8 @@ class DirectRemoteHalf:
         """Make the recorded ``robot_position`` relative to home, in place."""
         series["robot_position"] -= self.world.home
 
-    def close(self) -> None:
-        """Nothing to stop."""
 
-
-class DirectLocalHalf:
+class DirectLocalHalf(HalfDefaults):
     """The operator's site of ``direct``: the simulated operator, the haptic device and the
     local side with direct force feedback.
 
@@ -214,12 +221,6 @@ class DirectLocalHalf:
             *device.force.tolist(),
             self.operator.phase,
         ]
-
-    def finish(self, series: dict[str, np.ndarray]) -> None:
-        """Nothing to convert: the local series are in the device frame already."""
-
-    def close(self) -> None:
-        """Nothing to stop."""
 
 
 def operator_metrics(config: DirectConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
@@ -303,8 +304,26 @@ def direct_result(
 ) -> RunResult:
     """The :class:`RunResult` of ``direct`` for the series recorded (both halves', or one
     half's: the units, figures and MCAP topics are narrowed to the series present)."""
+    usual = [name for name in _UNITS if name in series]
+    series = {name: series[name] for name in [*usual, *(n for n in series if n not in _UNITS)]}
     units, figures, topics = narrowed(series, _UNITS, _FIGURES, _TOPICS)
     return RunResult("direct", as_dict(config), seed, t, series, units, metrics, figures, topics)
+
+
+def direct_plan() -> Plan:
+    """The plan of ``direct``: its two halves over a link, and its metrics."""
+    return Plan(
+        name="direct",
+        streams=direct_streams,
+        link_configs=direct_link_configs,
+        build_remote=lambda config, endpoint, rngs: DirectRemoteHalf(config, endpoint, *rngs),
+        build_local=lambda config, endpoint, rngs, live: DirectLocalHalf(config, endpoint),
+        capabilities=direct_capabilities,
+        remote_metrics=lambda config, series: robot_metrics(series),
+        local_metrics=operator_metrics,
+        joint_metrics=tracking_metrics,
+        result=direct_result,
+    )
 
 
 class DirectScenario:
@@ -316,6 +335,9 @@ class DirectScenario:
     def default_config(self) -> DirectConfig:
         return DirectConfig()
 
+    def plan(self) -> Plan:
+        return direct_plan()
+
     def run(
         self,
         config: DirectConfig,
@@ -324,22 +346,4 @@ class DirectScenario:
         on_progress: ProgressFn | None = None,
         profile: bool = False,
     ) -> RunResult:
-        link_rng, sensor_rng = direct_streams(seed)
-        link = SimulatedLink(*direct_link_configs(config), link_rng)
-        remote = DirectRemoteHalf(config, link.remote, sensor_rng)
-        local = DirectLocalHalf(config, link.local)
-
-        timing, t, recorded = run_halves(local, remote, config.duration, on_progress, profile)
-        series = {name: recorded[name] for name in _UNITS if name in recorded}  # the usual order
-        local.finish(series)
-        remote.finish(series)
-        metrics: dict[str, MetricValue] = {
-            **operator_metrics(config, series),
-            **robot_metrics(series),
-            **tracking_metrics(config, series),
-            **link_metrics(link.forward.stats, link.backward.stats, timing.sim_time_s),
-            **timing_metrics(timing.sim_time_s, timing.wall_time_s),
-        }
-        result = direct_result(config, seed, t, series, metrics)
-        result.timing = timing
-        return result
+        return run_plan(direct_plan(), config, seed=seed, on_progress=on_progress, profile=profile)

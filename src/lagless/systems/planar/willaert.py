@@ -28,8 +28,8 @@ from lagless.operators import DEVICE_PRESETS, ContourOperator, HapticDevice, Ope
 from lagless.operators import device_preset as preset
 from lagless.recorder import Recorder
 from lagless.results import RunResult
+from lagless.run import schedule_robot_site
 from lagless.scenarios.base import ProgressFn
-from lagless.scenarios.halves import schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import ForceSensor
 from lagless.systems.planar.arm_control import ArmForceController

@@ -22,21 +22,25 @@ from dataclasses import dataclass
 from lagless.codecs import CODECS
 from lagless.config import check, group, param
 from lagless.control import CartesianGains
-from lagless.link import SimulatedLink
-from lagless.metrics import link_metrics, timing_metrics
 from lagless.operators import DEVICE_PRESETS, OperatorParams
 from lagless.results import MetricValue, RunResult
+from lagless.run import Plan, run_plan
 from lagless.scenarios.base import ProgressFn
-from lagless.scenarios.halves import run_halves
 from lagless.systems.pointcloud.contact_properties import ContactPropertyParams
 from lagless.systems.pointcloud.proxy import CloudProxyParams
 from lagless.systems.pointcloud.remote import CloudRemoteParams
 from lagless.systems.pointcloud.report import xu_joint_metrics, xu_local_metrics, xu_remote_metrics, xu_result
-from lagless.systems.pointcloud.sides import XuLocalHalf, XuRemoteHalf, xu_link_configs, xu_streams
+from lagless.systems.pointcloud.sides import (
+    XuLocalHalf,
+    XuRemoteHalf,
+    xu_capabilities,
+    xu_link_configs,
+    xu_streams,
+)
 from lagless.systems.pointcloud.tof import ToFParams
 from lagless.systems.pointcloud.world import BookPlankParams
 
-__all__ = ["XuConfig", "XuExploration"]
+__all__ = ["XuConfig", "XuExploration", "xu_plan"]
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,25 @@ class XuConfig:
         check(self)
 
 
+def xu_plan() -> Plan:
+    """The plan of ``xu_exploration``: its two halves over a link, its metrics, and (if the
+    config asks) the wave-variable comparator's packet rate in contact."""
+    return Plan(
+        name="xu_exploration",
+        streams=xu_streams,
+        link_configs=xu_link_configs,
+        build_remote=lambda config, endpoint, rngs: XuRemoteHalf(config, endpoint, *rngs),
+        build_local=lambda config, endpoint, rngs, live: XuLocalHalf(config, endpoint, live=live),
+        capabilities=xu_capabilities,
+        remote_metrics=xu_remote_metrics,
+        local_metrics=xu_local_metrics,
+        joint_metrics=xu_joint_metrics,
+        result=xu_result,
+        own_control=True,
+        extra_metrics=_wave_metrics,
+    )
+
+
 class XuExploration:
     """Point-cloud MMT over the book and the plank (Figs. 11-14, Tables II-IV)."""
 
@@ -93,6 +116,9 @@ class XuExploration:
     def default_config(self) -> XuConfig:
         return XuConfig()
 
+    def plan(self) -> Plan:
+        return xu_plan()
+
     def run(
         self,
         config: XuConfig,
@@ -101,26 +127,13 @@ class XuExploration:
         on_progress: ProgressFn | None = None,
         profile: bool = False,
     ) -> RunResult:
-        link_rng, sensor_rng = xu_streams(seed)
-        link = SimulatedLink(*xu_link_configs(config), link_rng)
-        remote = XuRemoteHalf(config, link.remote, sensor_rng)
-        local = XuLocalHalf(config, link.local)
+        return run_plan(xu_plan(), config, seed=seed, on_progress=on_progress, profile=profile)
 
-        timing, t, series = run_halves(local, remote, config.duration, on_progress, profile)
-        local.finish(series)
-        remote.finish(series)
-        wave_rate = _wave_packet_rate(config, seed) if config.wave_comparison else None
-        metrics: dict[str, MetricValue] = {
-            **xu_local_metrics(config, series),
-            **xu_remote_metrics(config, series),
-            **xu_joint_metrics(config, series),
-            "packet_rate_contact_wave_hz": wave_rate,
-            **link_metrics(link.forward.stats, link.backward.stats, timing.sim_time_s),
-            **timing_metrics(timing.sim_time_s, timing.wall_time_s),
-        }
-        result = xu_result(config, seed, t, series, metrics)
-        result.timing = timing
-        return result
+
+def _wave_metrics(config: XuConfig, seed: int) -> dict[str, MetricValue]:
+    """``packet_rate_contact_wave_hz`` (None if the config does not ask for the comparison)."""
+    rate = _wave_packet_rate(config, seed) if config.wave_comparison else None
+    return {"packet_rate_contact_wave_hz": rate}
 
 
 def _wave_packet_rate(config: XuConfig, seed: int) -> float:

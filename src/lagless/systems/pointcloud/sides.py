@@ -28,7 +28,7 @@ from lagless.link import Capabilities, ChannelConfig, Endpoint
 from lagless.local import LocalSide
 from lagless.operators import ContourOperator, HapticDevice
 from lagless.operators import device_preset as preset
-from lagless.scenarios.halves import schedule_robot_site
+from lagless.run import HalfDefaults, Streams, schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.cloud_feedback import CloudFeedback
@@ -48,14 +48,11 @@ __all__ = ["XuLocalHalf", "XuRemoteHalf", "xu_capabilities", "xu_link_configs", 
 _WORKSPACE = (0.35, 0.2, 0.16)  # half-extents of the robot's slide travel [m] (the scene's joints)
 
 
-def xu_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """The (link, sensors) generators of a run with ``seed``: the seed's generator spawns the
-    link's child first and is then the sensors' generator, whose next two children are the
-    force sensor's and the camera's (:class:`XuRemoteHalf`): the seed's children 0, 1, 2.
-    Its own draws are never used."""
-    root = np.random.default_rng(seed)
-    (link_rng,) = root.spawn(1)
-    return link_rng, root
+def xu_streams(seed: int) -> Streams:
+    """The streams of a run with ``seed``: the seed's children 0 (the link's), 1 (the force
+    sensor's noise) and 2 (the camera's)."""
+    link_rng, force_rng, camera_rng = np.random.default_rng(seed).spawn(3)
+    return Streams(link_rng, (force_rng, camera_rng))
 
 
 def xu_link_configs(config: XuConfig) -> tuple[ChannelConfig, ChannelConfig]:
@@ -81,12 +78,12 @@ def _start_at(world: World, position: np.ndarray) -> None:
     mujoco.mj_forward(world.model, world.data)
 
 
-class XuRemoteHalf:
+class XuRemoteHalf(HalfDefaults):
     """The robot site of ``xu_exploration`` (see the module notes).
 
     config: the scenario's parameters
     endpoint: the remote side's end of the link
-    sensor_rng: the generator of the force sensor's and the camera's noise
+    force_rng, camera_rng: the generators of the force sensor's and the camera's noise
 
     The force sensor is tared at construction, with the tool at rest in free space.
     """
@@ -109,8 +106,13 @@ class XuRemoteHalf:
     """The recorded series and their widths; the last four are counts so far, and
     ``geometry_bytes`` the coded geometry bytes sent so far."""
 
-    def __init__(self, config: XuConfig, endpoint: Endpoint, sensor_rng: np.random.Generator) -> None:
-        force_rng, camera_rng = sensor_rng.spawn(2)
+    def __init__(
+        self,
+        config: XuConfig,
+        endpoint: Endpoint,
+        force_rng: np.random.Generator,
+        camera_rng: np.random.Generator,
+    ) -> None:
         self.world = world = build_book_plank_world(config.scene)
         _start_at(world, MAP_ORIGIN)
         settings = geometry_settings(config.remote, world.timestep)
@@ -138,7 +140,7 @@ class XuRemoteHalf:
         self._endpoint = endpoint
 
     def schedule(self, scheduler: Scheduler, control: StepFn | None = None) -> None:
-        """The robot site's components (:func:`~lagless.scenarios.halves.schedule_robot_site`)."""
+        """The robot site's components (:func:`~lagless.run.schedule_robot_site`)."""
         schedule_robot_site(scheduler, self.remote, self.world, control)
 
     def row(self) -> list[float]:
@@ -161,15 +163,12 @@ class XuRemoteHalf:
             float(remote.frame_errors),
         ]
 
-    def finish(self, series: dict[str, np.ndarray]) -> None:
-        """Nothing to convert: the series are in the world frame."""
-
     def close(self) -> None:
         """Stop the geometry worker, if any."""
         self.remote.close()
 
 
-class XuLocalHalf:
+class XuLocalHalf(HalfDefaults):
     """The operator's site of ``xu_exploration`` (see the module notes).
 
     config: the scenario's parameters
@@ -223,9 +222,6 @@ class XuLocalHalf:
             float(state.state) if state is not None else 0.0,
             float(feedback.rejected),
         ]
-
-    def finish(self, series: dict[str, np.ndarray]) -> None:
-        """Nothing to convert."""
 
     def close(self) -> None:
         """Stop the cloud's threads, if any."""

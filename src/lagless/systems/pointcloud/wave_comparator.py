@@ -54,8 +54,8 @@ from lagless.link import SimulatedLink
 from lagless.operators import DEVICE_PRESETS, ContourOperator, HapticDevice, OperatorParams, device_preset
 from lagless.recorder import Recorder
 from lagless.results import RunResult
+from lagless.run import schedule_robot_site
 from lagless.scenarios.base import ProgressFn
-from lagless.scenarios.halves import schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan

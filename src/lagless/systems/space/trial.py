@@ -37,7 +37,7 @@ from lagless.link import SimulatedLink
 from lagless.local import LocalSide
 from lagless.operators import DEVICE_PRESETS, HapticDevice, OperatorParams, device_preset
 from lagless.recorder import Recorder
-from lagless.scenarios.halves import schedule_robot_site
+from lagless.run import schedule_robot_site
 from lagless.scenarios.loop import Hand, OperatorLoop
 from lagless.split_run import run_split, split_window
 from lagless.systems.space.cad import declared_contact, declared_shape
