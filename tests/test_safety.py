@@ -168,7 +168,7 @@ class _Greedy:
 
     def __init__(self, remote):
         self.remote = remote
-        self.world, self.endpoint, self.controller = remote.world, remote.endpoint, remote.controller
+        self.drives, self.endpoint, self.controller = remote.drives, remote.endpoint, remote.controller
         self.home, self.position_scale = remote.home, remote.position_scale
         self.got = []
 
@@ -177,7 +177,7 @@ class _Greedy:
 
     def control(self, tick, t):
         self.got.append(self.endpoint.receive(t))
-        self.world.apply_actuator_forces((1e6, -1e6, 0.0))
+        self.drives.apply_actuator_forces((1e6, -1e6, 0.0))
 
     def sense(self, tick, t):
         self.remote.sense(tick, t)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -149,12 +150,12 @@ def jsonable(value: Any) -> Any:
 def narrowed(
     series: dict[str, Any],
     units: dict[str, str],
-    figures: tuple[FigureSpec, ...],
+    figures: tuple[FigureSpec | XYFigure, ...],
     topics: dict[str, tuple[str, ...]],
-) -> tuple[dict[str, str], tuple[FigureSpec, ...], dict[str, tuple[str, ...]]]:
+) -> tuple[dict[str, str], tuple[FigureSpec | XYFigure, ...], dict[str, tuple[str, ...]]]:
     """A scenario's units, figures and MCAP topics narrowed to the series present (a live
     side records only its half): a series with no unit gets "-", one in no topic goes to
-    ``/live``, and a panel or figure left with no series is dropped."""
+    ``/live``, and a panel, curve or figure left with no series is dropped."""
     names = set(series)
     kept_units = {k: v for k, v in units.items() if k in names}
     kept_units.update({k: "-" for k in names - set(kept_units)})
@@ -162,8 +163,13 @@ def narrowed(
     extra = tuple(n for n in series if not any(n in v for v in topics.values()))
     if extra:
         kept_topics["/live"] = extra
-    kept_figures = []
+    kept_figures: list[FigureSpec | XYFigure] = []
     for spec in figures:
+        if isinstance(spec, XYFigure):
+            curves = tuple(c for c in spec.curves if {r.partition("[")[0] for r in c[1:]} <= names)
+            if curves:
+                kept_figures.append(dataclasses.replace(spec, curves=curves))
+            continue
         panels = []
         for panel in spec.panels:
             refs = tuple(r for r in panel.series if r.partition("[")[0] in names)

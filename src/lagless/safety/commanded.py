@@ -8,39 +8,41 @@ stands between the side and its link, and between the side and its drives:
 
 1. the link's packets go to the layer first: commands and heartbeats feed the deadman and
    the watchdog exactly as in :class:`~lagless.safety.side.SafeRemoteSide`;
-2. the side then sees one :class:`~lagless.messages.OperatorCommand` a tick, made by the
-   layer: the watchdog's target through the limits (holding, re-synchronising or
-   following), with the newest command's force; every other packet passes unchanged;
+2. the side then sees one command a tick, made by the layer and of the newest command's
+   kind (an :class:`~lagless.messages.OperatorCommand` or a
+   :class:`~lagless.messages.TaskCommand`): the watchdog's target through the limits
+   (holding, re-synchronising or following), with the newest command's force (and contact
+   flag); every other packet passes unchanged;
 3. the side's control step runs and asks for a force; the layer blends it with the hold
    controller's by the watchdog's weight, clamps it, and applies it to the drives.
 
-The side's ``endpoint`` and ``world`` attributes are replaced by the layer's stand-ins at
-construction (the world stand-in forwards everything but the drives). Simplification:
+The side's ``endpoint`` and ``drives`` attributes are replaced by the layer's stand-ins at
+construction. Simplification:
 while the side is held, its own control still runs on the hold target (so its
 model-updating logic sees a command that stays put).
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol, cast
+from typing import Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from lagless.clock import TICK
 from lagless.link import ChannelStats, Endpoint
-from lagless.messages import Message, OperatorCommand, Packet
-from lagless.safety.side import CartesianSide, SafeRemoteSide, SafetyParams
+from lagless.messages import Message, OperatorCommand, Packet, TaskCommand
+from lagless.safety.side import Actuated, CartesianSide, SafeRemoteSide, SafetyParams
 
 __all__ = ["CommandedSide", "SafeCommandedSide"]
 
 
 class CommandedSide(CartesianSide, Protocol):
     """A :class:`~lagless.safety.side.CartesianSide` with a control step of its own, whose
-    ``endpoint`` and ``world`` can be replaced."""
+    ``endpoint`` and ``drives`` can be replaced."""
 
     endpoint: Endpoint  # type: ignore[misc]
-    world: Any  # type: ignore[misc]
+    drives: Actuated  # type: ignore[misc]
 
     def control(self, tick: int, t: float) -> None: ...
 
@@ -69,34 +71,29 @@ class _CommandFeed:
 
 
 class _Drives:
-    """The side's world: everything forwarded to the real one but the drive forces, which
-    the layer takes."""
+    """The side's drives: they keep the force the side asks for, for the layer to apply."""
 
-    def __init__(self, world: Any) -> None:
-        self._world = world
+    def __init__(self) -> None:
         self.wanted: npt.ArrayLike = (0.0, 0.0, 0.0)
 
     def apply_actuator_forces(self, force: npt.ArrayLike) -> None:
         self.wanted = force
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._world, name)
 
 
 class SafeCommandedSide(SafeRemoteSide):
     """A remote side with its own control step, wrapped in the watchdog, the deadman switch
     and the hard limits (see the module notes).
 
-    side: the remote side (its ``endpoint`` and ``world`` are replaced by stand-ins)
+    side: the remote side (its ``endpoint`` and ``drives`` are replaced by stand-ins)
     params, period: as for :class:`~lagless.safety.side.SafeRemoteSide`
     """
 
     def __init__(self, side: CommandedSide, params: SafetyParams | None = None, period: float = TICK) -> None:
-        super().__init__(side, params, period)  # keeps side's own endpoint and world
+        super().__init__(side, params, period)  # keeps side's own endpoint and drives
         self._feed = _CommandFeed(side.endpoint)
-        self._world = _Drives(side.world)
+        self._wanted = _Drives()
         side.endpoint = self._feed  # the side now hears the link through the layer
-        side.world = self._world  # and drives through it
+        side.drives = self._wanted  # and drives through it
 
     def control(self, tick: int, t: float) -> None:
         """Before the physics step at ``t`` [s]: take commands, run the side's control on
@@ -107,13 +104,15 @@ class SafeCommandedSide(SafeRemoteSide):
         s = self.side.position_scale
         hx, hy, hz = self._home
         newest = self.command
-        command = OperatorCommand(
-            ((target[0] - hx) / s, (target[1] - hy) / s, (target[2] - hz) / s),
-            (target_velocity[0] / s, target_velocity[1] / s, target_velocity[2] / s),
-            newest.force if newest is not None else (0.0, 0.0, 0.0),
-            self.deadman.enabled,
-        )
+        goal = ((target[0] - hx) / s, (target[1] - hy) / s, (target[2] - hz) / s)
+        force = newest.force if newest is not None else (0.0, 0.0, 0.0)
+        command: OperatorCommand | TaskCommand
+        if isinstance(newest, TaskCommand):
+            command = TaskCommand(goal, force, newest.in_contact)
+        else:
+            pace = (target_velocity[0] / s, target_velocity[1] / s, target_velocity[2] / s)
+            command = OperatorCommand(goal, pace, force, self.deadman.enabled)
         # the layer's command is the newest the side has seen: stamped with this tick's time
         self._feed.packets = [*others, Packet(-1, t, command, 0)]
         cast(CommandedSide, self.side).control(tick, t)  # the side given to __init__
-        self._drive(np.asarray(self._world.wanted, dtype=float), position, velocity)
+        self._drive(np.asarray(self._wanted.wanted, dtype=float), position, velocity)

@@ -5,9 +5,10 @@ like it: :class:`CartesianSide`) and replaces its ``control`` step; the side its
 changed, and its ``sense`` step runs as before. Every control tick it
 
 1. takes what the link delivered: the newest :class:`~lagless.messages.OperatorCommand`
-   (by send time; older ones are counted and ignored) goes to the :class:`Deadman` and, if
-   enabled and finite, to the :class:`CommandWatchdog`; a :class:`Heartbeat` or a disabled
-   command only proves that the operator station is alive;
+   or :class:`~lagless.messages.TaskCommand` (by send time; older ones are counted and
+   ignored) goes to the :class:`Deadman` and, if enabled and finite, to the
+   :class:`CommandWatchdog`; a :class:`Heartbeat` or a disabled command only proves that
+   the operator station is alive (a task command has no deadman bit: it counts as enabled);
 2. asks the watchdog for the target (``ACTIVE``, ``HOLDING`` or ``RESYNC``);
 3. passes it through the :class:`CommandLimits` (speed, acceleration, workspace box,
    in the task frame: world minus the side's ``home``);
@@ -45,7 +46,7 @@ from lagless.config import check, group, param
 from lagless.control import CartesianController
 from lagless.errors import ConfigError
 from lagless.link import Endpoint
-from lagless.messages import Heartbeat, NewestOnly, OperatorCommand, Packet
+from lagless.messages import Heartbeat, NewestOnly, OperatorCommand, Packet, TaskCommand
 from lagless.safety.deadman import Deadman
 from lagless.safety.limits import CommandLimits, LimitState, Vec3, is_finite3
 from lagless.safety.watchdog import CommandWatchdog, SafeTarget, SafetyState, WatchdogParams
@@ -66,7 +67,9 @@ class CartesianSide(Protocol):
     :class:`~lagless.systems.direct.remote.RemoteSide`)."""
 
     @property
-    def world(self) -> Actuated: ...
+    def drives(self) -> Actuated:
+        """The robot's Cartesian drives."""
+        ...
 
     @property
     def endpoint(self) -> Endpoint: ...
@@ -153,7 +156,7 @@ class SafeRemoteSide:
         self.deadman = Deadman(p.deadman)
         self.limits = p.limits
         self._home = _vec3(np.asarray(side.home, dtype=float))
-        self._drives: Actuated = side.world
+        self._drives: Actuated = side.drives
         self._link: Endpoint = side.endpoint
         self._bias = _vec3(controller.gravity_compensation)
         hx, hy, hz = self._home
@@ -163,7 +166,7 @@ class SafeRemoteSide:
         self._heartbeats = NewestOnly(Heartbeat)
         self.stale_commands = 0  # commands older than the newest, ignored
         self.heartbeats = 0
-        self.command: OperatorCommand | None = None
+        self.command: OperatorCommand | TaskCommand | None = None
         """The newest valid command taken (None before the first)."""
         lp = self.limit_state.position
         self.target_position: Vec3 = (hx + lp[0], hy + lp[1], hz + lp[2])
@@ -186,12 +189,16 @@ class SafeRemoteSide:
         others: list[Packet] = []
         for packet in self._link.receive(t):
             msg = packet.message
-            if isinstance(msg, OperatorCommand):
+            if isinstance(msg, OperatorCommand | TaskCommand):
                 if not packet.send_time > self._newest_command:
                     self.stale_commands += 1
                     continue
                 s = self.side.position_scale
-                (hx, hy, hz), (px, py, pz), (vx, vy, vz) = self._home, msg.position, msg.velocity
+                (hx, hy, hz), (px, py, pz) = self._home, msg.position
+                # A task command (model-mediated) carries no velocity and no deadman bit: it
+                # asks for its position at rest, enabled.
+                vx, vy, vz = msg.velocity if isinstance(msg, OperatorCommand) else (0.0, 0.0, 0.0)
+                enable = msg.enable if isinstance(msg, OperatorCommand) else True
                 target = (hx + s * px, hy + s * py, hz + s * pz)
                 velocity = (s * vx, s * vy, s * vz)
                 if not (is_finite3(target) and is_finite3(velocity)):
@@ -199,7 +206,7 @@ class SafeRemoteSide:
                     continue
                 self._newest_command = packet.send_time
                 self.command = msg
-                self.deadman.on_command(t, msg.enable)
+                self.deadman.on_command(t, enable)
                 if self.deadman.enabled:
                     self.watchdog.on_command(t, target, velocity)
                 else:

@@ -19,6 +19,7 @@ from lagless.clock import Rate
 from lagless.control import CartesianController
 from lagless.link import Endpoint
 from lagless.messages import NewestOnly, OperatorCommand, RobotState
+from lagless.safety.side import Actuated
 from lagless.sensors import Encoders, ForceSensor
 from lagless.world import World
 
@@ -49,6 +50,7 @@ class RemoteSide:
         position_scale: float = 1.0,
     ) -> None:
         self.world = world
+        self.drives: Actuated = world  # the Cartesian drives (a safety layer may stand between)
         self.endpoint = endpoint
         self.controller = controller
         self.force_sensor = force_sensor
@@ -80,7 +82,7 @@ class RemoteSide:
         force = self.controller.force(
             self.target_position, self.target_velocity, self.position, self.velocity
         )
-        self.world.apply_actuator_forces(force)
+        self.drives.apply_actuator_forces(force)
 
     def sense(self, tick: int, t: float) -> None:
         """After the physics step: read the sensors and, at the state rate, send them."""

@@ -9,10 +9,13 @@ the world only through its sensors and actuators.
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from lagless.clock import Rate
+from lagless.control import CartesianController, CartesianGains
 from lagless.link import Endpoint
 from lagless.messages import NewestOnly, OperatorCommand, RobotState, TaskCommand
+from lagless.safety import Actuated
 from lagless.sensors import ForceSensor
 from lagless.systems.planar.arm_control import ArmForceController
 from lagless.systems.planar.arm_world import ArmWorld
@@ -23,7 +26,27 @@ from lagless.systems.planar.stereo import StereoCamera
 from lagless.systems.planar.vision import VisionFrame
 from lagless.systems.planar.vision_worker import VisionWorker
 
-__all__ = ["PlaneRemoteSide"]
+__all__ = ["ArmDrives", "PlaneCartesianView", "PlaneRemoteSide"]
+
+
+class ArmDrives:
+    """The arm's two motors, driven by a wanted tip force: the torques of the transposed
+    Jacobian of the rigid model (:class:`ArmForceController`) at the joint angles the
+    encoders read last (:attr:`joint_positions`, set by the remote side).
+
+    world: the arm world (its motors); controller: the force-to-torque map
+    """
+
+    def __init__(self, world: ArmWorld, controller: ArmForceController) -> None:
+        self.world = world
+        self.controller = controller
+        self.joint_positions = world.joint_positions()
+
+    def apply_actuator_forces(self, force: npt.ArrayLike) -> None:
+        """Drive the tip with ``force`` (x, y[, z]) [N], world frame; a z part is ignored (the
+        arm moves in its horizontal plane)."""
+        fx, fy, *_ = np.asarray(force, dtype=float).tolist()
+        self.world.apply_joint_torques(self.controller.torques(self.joint_positions, (fx, fy)))
 
 
 class PlaneRemoteSide:
@@ -48,7 +71,8 @@ class PlaneRemoteSide:
     force_sensor: the tip's force sensor
     camera: the stereo camera (in this process or in a vision worker), or None for no vision
     estimator: the plane estimator
-    controller: turns a Cartesian force into motor torques
+    controller: turns a Cartesian force into motor torques (the side drives the arm
+        through :attr:`drives`, an :class:`ArmDrives`)
     gains: the task-execution gains
     model_rate, state_rate: how often the model and the robot state are sent
     origin: the task frame's origin, world x/y [m]
@@ -75,14 +99,15 @@ class PlaneRemoteSide:
         self.force_sensor = force_sensor
         self.camera = camera
         self.estimator = estimator
-        self.controller = controller
+        self._arm = ArmDrives(world, controller)
+        self.drives: Actuated = self._arm
         self.kinematics = controller.kinematics
         self.gains = gains
         self.model_rate = model_rate
         self.state_rate = state_rate
         self.estimator_rate = Rate(1) if estimator_rate is None else estimator_rate
         self.origin = np.asarray(origin, dtype=float)[:2]
-        self._height = float(world.tip_position()[2])  # the arm's working plane [m]
+        self.height = float(world.tip_position()[2])  # the arm's working plane [m] (fixed)
         self._tasks = NewestOnly[TaskCommand | OperatorCommand](TaskCommand, OperatorCommand)
         self.task_position = self.origin.copy()  # x_task, world x/y [m]
         self.task_force = np.zeros(2)  # F_task [N]
@@ -100,7 +125,7 @@ class PlaneRemoteSide:
     def _encoders(self) -> tuple[np.ndarray, np.ndarray]:
         """Tip position [m] and velocity [m/s], x/y world, from the motor encoders and the
         arm's rigid kinematics (the arm's compliance and backlash make them err)."""
-        q = self.joint_positions = self.world.joint_positions()
+        q = self._arm.joint_positions = self.world.joint_positions()
         return self.kinematics.tip_motion(q, self.world.joint_velocities())
 
     def control(self, tick: int, t: float) -> None:
@@ -119,7 +144,8 @@ class PlaneRemoteSide:
             self.gains, self.task_position, self.task_force, self.position, self.velocity, normal
         )
         # The encoders as read after the last physics step: nothing has moved since.
-        self.world.apply_joint_torques(self.controller.torques(self.joint_positions, force))
+        fx, fy = force.tolist()
+        self.drives.apply_actuator_forces((fx, fy, 0.0))
 
     def capture(self, tick: int, t: float) -> None:
         """At the stereo rate: expose a disparity image, the tip where the encoders put it.
@@ -130,7 +156,7 @@ class PlaneRemoteSide:
         camera = self.camera
         if camera is None:
             return
-        tip = np.array([*self.position.tolist(), self._height])
+        tip = np.array([*self.position.tolist(), self.height])
         if isinstance(camera, VisionWorker):
             if camera.pending:
                 self._frame = camera.collect()
@@ -166,3 +192,56 @@ class PlaneRemoteSide:
                 (*self.measured_force.tolist(), 0.0),  # type: ignore[arg-type]
             )
             self.endpoint.send(state, now)
+
+
+class PlaneCartesianView:
+    """A :class:`PlaneRemoteSide` as the safety layer sees a Cartesian robot
+    (:class:`~lagless.safety.CartesianSide`): positions in 3-D, the z the arm's working plane,
+    its home the task frame's origin at that height, and a hold controller with the task
+    execution's gains (no weight to carry: the arm moves in a horizontal plane).
+
+    Its ``endpoint`` and ``drives`` are the side's own, so that the layer can stand between
+    the side and its link and motors (:class:`~lagless.safety.SafeCommandedSide`).
+    """
+
+    def __init__(self, side: PlaneRemoteSide) -> None:
+        self.side = side
+        self.height = side.height
+        g = side.gains
+        self.controller = CartesianController(
+            CartesianGains(stiffness=g.stiffness, damping=g.damping, mass=0.0, force_limit=g.force_limit)
+        )
+        self.home = np.array([*side.origin.tolist(), self.height])
+        self.position_scale = 1.0
+
+    @property
+    def endpoint(self) -> Endpoint:
+        return self.side.endpoint
+
+    @endpoint.setter
+    def endpoint(self, endpoint: Endpoint) -> None:
+        self.side.endpoint = endpoint
+
+    @property
+    def drives(self) -> Actuated:
+        return self.side.drives
+
+    @drives.setter
+    def drives(self, drives: Actuated) -> None:
+        self.side.drives = drives
+
+    @property
+    def position(self) -> np.ndarray:
+        """The tip's measured position [m], world frame, at the working plane's height."""
+        return np.array([*self.side.position.tolist(), self.height])
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The tip's measured velocity [m/s], none along z."""
+        return np.array([*self.side.velocity.tolist(), 0.0])
+
+    def control(self, tick: int, t: float) -> None:
+        self.side.control(tick, t)
+
+    def sense(self, tick: int, t: float) -> None:
+        self.side.sense(tick, t)

@@ -11,13 +11,19 @@ from typing import Any
 
 import numpy as np
 
-from lagless.clock import TICK, RunTiming
-from lagless.link import SimulatedLink
-from lagless.metrics import energy_generated, link_metrics, port_energy, rms
-from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure
-from lagless.systems.planar.arm_world import ArmWorld
+from lagless.clock import TICK
+from lagless.config import as_dict
+from lagless.metrics import energy_generated, port_energy, rms
+from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure, narrowed
+from lagless.systems.planar.script import SurfaceLayout
 
-__all__ = ["SOURCE_CODES", "willaert_result"]
+__all__ = [
+    "SOURCE_CODES",
+    "planar_joint_metrics",
+    "planar_local_metrics",
+    "planar_remote_metrics",
+    "willaert_result",
+]
 
 SOURCE_CODES = {"none": 0, "force": 1, "history": 2, "vision": 3, "trajectory": 4, "position": 5}
 """The number each information source is recorded as in the ``n_source``/``p_source`` series."""
@@ -65,28 +71,32 @@ def _orientation(force: np.ndarray, threshold: float = 1.0) -> np.ndarray:
     return np.where(magnitude > threshold, np.degrees(np.arctan2(force[:, 1], force[:, 0])), np.nan)
 
 
-def willaert_result(
-    name: str,
-    config_dict: dict[str, Any],
-    seed: int,
-    t: np.ndarray,
-    series: dict[str, np.ndarray],
-    link: SimulatedLink,
-    timing: RunTiming,
-    world: ArmWorld,
-    origin: np.ndarray,
-    config: Any,
-    bilateral: bool,
-) -> RunResult:
-    """The metrics, figures and units of one run."""
+def planar_local_metrics(config: Any, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """The operator's port and the model: energy, stability (every series finite but the
+    angles and the model point, which may be NaN, and no more energy generated than the
+    config's tolerance), the largest displayed force and the deepest model penetration.
+    Adds the series ``operator_energy`` [J] and ``operator_force_deg`` [°]."""
     s = series
     energy = port_energy(s["hand_force"], s["operator_velocity"], TICK)
     s["operator_energy"] = energy
     s["operator_force_deg"] = _orientation(s["display_force"][:, :2])
-    s["environment_force_deg"] = _orientation(s["contact_force"])
-    contact = s["estimator_contact"] > 0.5
     generated = energy_generated(energy)
     finite = all(np.isfinite(v).all() for k, v in s.items() if not k.endswith("_deg") and k != "model_point")
+    return {
+        "stable": bool(finite and generated <= config.energy_tolerance),
+        "energy_generated_J": generated,
+        "max_model_penetration_m": float(np.max(s["model_depth"], initial=0.0)),
+        "max_operator_force_N": float(np.max(np.linalg.norm(s["display_force"], axis=1), initial=0.0)),
+    }
+
+
+def planar_remote_metrics(config: Any, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """The plane estimation in contact: the model's and each source's normal error, each
+    source's share, the sequence of sources, the contact force and time. Adds the series
+    ``environment_force_deg`` [°]."""
+    s = series
+    s["environment_force_deg"] = _orientation(s["contact_force"])
+    contact = s["estimator_contact"] > 0.5
     codes = s["n_source"].astype(int)
     contact_time = int(np.count_nonzero(contact))
     share = {
@@ -94,18 +104,10 @@ def willaert_result(
         for source, code in SOURCE_CODES.items()
         if source != "position"
     }
-    # Tracking: the slave against where the operator's device was one forward delay ago.
-    lag = min(round(config.delay / 2 / TICK), len(t))
-    tracking = s["tip_position"][lag:] - s["operator_position"][: len(t) - lag, :2]
     metrics: dict[str, MetricValue] = {
-        "stable": bool(finite and generated <= config.energy_tolerance),
-        "energy_generated_J": generated,
         "normal_rms_error_deg": _angle_error_rms(s["model_normal_deg"], s["true_normal_deg"], contact),
         "source_share": share,
         "n_source_sequence": source_sequence(codes, contact),
-        "tracking_rms_error_m": rms(tracking),
-        "max_model_penetration_m": float(np.max(s["model_depth"], initial=0.0)),
-        "max_operator_force_N": float(np.max(np.linalg.norm(s["display_force"], axis=1), initial=0.0)),
         "max_contact_force_N": float(np.max(np.linalg.norm(s["contact_force"], axis=1), initial=0.0)),
         "contact_time_s": contact_time * TICK,
     }
@@ -114,13 +116,33 @@ def willaert_result(
         metrics[f"angle_rms_error_deg_{source}"] = _angle_error_rms(angles, s["true_normal_deg"], contact)
         reliable = np.count_nonzero(contact & np.isfinite(angles))
         metrics[f"reliable_share_{source}"] = reliable / contact_time if contact_time else 0.0
-    metrics.update(link_metrics(link.forward.stats, link.backward.stats, timing.sim_time_s))
-    metrics["sim_time_s"] = timing.sim_time_s
-    metrics["wall_time_s"] = timing.wall_time_s
-    metrics["real_time_factor"] = timing.real_time_factor
+    return metrics
 
+
+def planar_joint_metrics(config: Any, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """Tracking: the slave's tip against where the operator's device was one forward delay
+    ago [m] (both halves' series, on one time base)."""
+    s = series
+    n = len(s["tip_position"])
+    lag = min(round(config.delay / 2 / TICK), n)
+    tracking = s["tip_position"][lag:] - s["operator_position"][: n - lag, :2]
+    return {"tracking_rms_error_m": rms(tracking)}
+
+
+def willaert_result(
+    name: str,
+    bilateral: bool,
+    config: Any,
+    seed: int,
+    t: np.ndarray,
+    series: dict[str, np.ndarray],
+    metrics: dict[str, MetricValue],
+) -> RunResult:
+    """The :class:`RunResult` of one run of ``name`` for the series recorded (both halves',
+    or one half's: the units, figures and MCAP topics are narrowed to the series present)."""
+    s = series
     arc = np.radians(np.linspace(-70.0, 70.0, 141))
-    surface = np.array([world.arc_point(a) - origin for a in arc])
+    surface = SurfaceLayout.declared(config.surface).arc(arc)
     trajectory = XYFigure(
         "trajectory",
         "Operator and slave over the curved surface (task frame)",
@@ -201,4 +223,5 @@ def willaert_result(
             "estimator_contact",
         ),
     }
-    return RunResult(name, config_dict, seed, t, s, units, metrics, figures, topics)
+    units, kept, topics = narrowed(s, units, figures, topics)
+    return RunResult(name, as_dict(config), seed, t, s, units, metrics, kept, topics)

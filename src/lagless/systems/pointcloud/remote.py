@@ -47,6 +47,7 @@ from lagless.config import check, param
 from lagless.control import CartesianController
 from lagless.link import Endpoint
 from lagless.messages import NewestOnly, OperatorCommand
+from lagless.safety.side import Actuated
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.cloud_feedback import (
     CloudFrame,
@@ -215,6 +216,7 @@ class CloudRemoteSide:
         codec: str | None = None,
     ) -> None:
         self.world = world
+        self.drives: Actuated = world  # the Cartesian drives (a safety layer may stand between)
         self.endpoint = endpoint
         self.controller = controller
         self.force_sensor = force_sensor
@@ -297,7 +299,7 @@ class CloudRemoteSide:
             target = target + self._offset * self._offset_normal
         self.command = target
         force = self.controller.force(target, velocity, self.position, self.velocity)
-        self.world.apply_actuator_forces(force)
+        self.drives.apply_actuator_forces(force)
 
     # --- after the physics step --------------------------------------------------------
     def sense(self, tick: int, t: float) -> None:
