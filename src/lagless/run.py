@@ -31,6 +31,7 @@ import numpy as np
 
 from lagless.clock import Rate, RunTiming, Scheduler, StepFn, ticks_for
 from lagless.link import Capabilities, ChannelConfig, Endpoint, SimulatedLink
+from lagless.messages import Message
 from lagless.metrics import link_metrics, timing_metrics
 from lagless.recorder import Recorder
 from lagless.results import MetricValue, RunResult
@@ -289,6 +290,9 @@ class Plan:
         where the delay allows
     extra_metrics: (config, seed) → metrics of a simulated run beyond the halves' (another
         run's, for a comparison), or None
+    drive_messages: message types that drive a side of its own control without a position
+        (a wave variable): the live safety layer takes each as a command to stay where the
+        robot is, and passes it on to the side
     """
 
     name: str
@@ -305,6 +309,7 @@ class Plan:
     record: Rate = EVERY_TICK
     split: Callable[[Any], bool] = lambda config: False
     extra_metrics: Callable[[Any, int], dict[str, MetricValue]] | None = None
+    drive_messages: tuple[type[Message], ...] = ()
 
 
 def run_plan(

@@ -22,6 +22,8 @@ Besides the scenario's series the remote side records ``safety_state`` (0 active
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from lagless.clock import TICK, Scheduler
@@ -32,7 +34,7 @@ from lagless.live.options import ServeOptions
 from lagless.live.registry import Plan, RemoteHalf
 from lagless.messages import Heartbeat
 from lagless.results import MetricValue
-from lagless.safety import SafeCommandedSide, SafeRemoteSide, SafetyParams, SafetyState
+from lagless.safety import CommandedSide, SafeCommandedSide, SafeRemoteSide, SafetyParams, SafetyState
 
 __all__ = ["RemoteLoop", "serve_remote"]
 
@@ -61,8 +63,12 @@ class RemoteLoop:
         self.config = config
         self.endpoint = endpoint
         self.half: RemoteHalf = entry.build_remote(config, endpoint, rngs)
-        wrap = SafeCommandedSide if entry.own_control else SafeRemoteSide
-        self.safe = wrap(self.half.remote, safety)  # type: ignore[arg-type]
+        self.safe: SafeRemoteSide
+        if entry.own_control:
+            side = cast(CommandedSide, self.half.remote)
+            self.safe = SafeCommandedSide(side, safety, drive_messages=entry.drive_messages)
+        else:
+            self.safe = SafeRemoteSide(self.half.remote, safety)
         self.layout = {**self.half.layout, "safety_state": 1, "drive_force": 3}
         self.units = {"safety_state": "-", "drive_force": "N"}  # of the series added here
         self.heartbeats = 0

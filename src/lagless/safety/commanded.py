@@ -7,7 +7,9 @@ master's force with the slave's. :class:`SafeCommandedSide` leaves that step in 
 stands between the side and its link, and between the side and its drives:
 
 1. the link's packets go to the layer first: commands and heartbeats feed the deadman and
-   the watchdog exactly as in :class:`~lagless.safety.side.SafeRemoteSide`;
+   the watchdog exactly as in :class:`~lagless.safety.side.SafeRemoteSide`; a side driven
+   by messages without a position (wave variables: ``drive_messages``) has each newer one
+   taken as an enabled command to stay where the robot is, and passed on;
 2. the side then sees one command a tick, made by the layer and of the newest command's
    kind (an :class:`~lagless.messages.OperatorCommand` or a
    :class:`~lagless.messages.TaskCommand`): the watchdog's target through the limits
@@ -17,13 +19,15 @@ stands between the side and its link, and between the side and its drives:
    controller's by the watchdog's weight, clamps it, and applies it to the drives.
 
 The side's ``endpoint`` and ``drives`` attributes are replaced by the layer's stand-ins at
-construction. Simplification:
-while the side is held, its own control still runs on the hold target (so its
-model-updating logic sees a command that stays put).
+construction. Simplifications: while the side is held, its own control still runs on the
+hold target (so its model-updating logic sees a command that stays put); a wave-driven side
+ignores the layer's command, so only the weight and the force clamp act on it (its hold is
+the hold controller's force, blended in as the weight falls).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, cast
 
 import numpy as np
@@ -86,19 +90,43 @@ class SafeCommandedSide(SafeRemoteSide):
 
     side: the remote side (its ``endpoint`` and ``drives`` are replaced by stand-ins)
     params, period: as for :class:`~lagless.safety.side.SafeRemoteSide`
+    drive_messages: message types that drive the side without a position (a wave
+        variable): each newer one is a command to stay where the robot is (it proves the
+        operator station alive, enabled, and re-synchronises a hold), and passes on to
+        the side
     """
 
-    def __init__(self, side: CommandedSide, params: SafetyParams | None = None, period: float = TICK) -> None:
+    def __init__(
+        self,
+        side: CommandedSide,
+        params: SafetyParams | None = None,
+        period: float = TICK,
+        drive_messages: tuple[type[Message], ...] = (),
+    ) -> None:
         super().__init__(side, params, period)  # keeps side's own endpoint and drives
+        self.drive_messages = drive_messages
+        self._newest_drive = -math.inf
         self._feed = _CommandFeed(side.endpoint)
         self._wanted = _Drives()
         side.endpoint = self._feed  # the side now hears the link through the layer
         side.drives = self._wanted  # and drives through it
 
+    def _take_drives(self, t: float, packets: list[Packet]) -> None:
+        """Count each drive message newer than the last as a command to hold the measured
+        position."""
+        for packet in packets:
+            if isinstance(packet.message, self.drive_messages) and packet.send_time > self._newest_drive:
+                self._newest_drive = packet.send_time
+                here = np.asarray(self.side.position, dtype=float).tolist()
+                self.deadman.on_command(t, True)
+                self.watchdog.on_command(t, (here[0], here[1], here[2]), (0.0, 0.0, 0.0))
+
     def control(self, tick: int, t: float) -> None:
         """Before the physics step at ``t`` [s]: take commands, run the side's control on
         the safe target, and send its force, made safe, to the drives."""
         others = self._receive(t)
+        if self.drive_messages:
+            self._take_drives(t, others)
         position, velocity = self._measured()
         target, target_velocity = self._safe_target(t, position)
         s = self.side.position_scale

@@ -43,9 +43,10 @@ from lagless.world import World
 if TYPE_CHECKING:
     from lagless.systems.pointcloud.exploration import XuConfig
 
-__all__ = ["XuLocalHalf", "XuRemoteHalf", "xu_capabilities", "xu_link_configs", "xu_streams"]
+__all__ = ["WORKSPACE", "XuLocalHalf", "XuRemoteHalf", "xu_capabilities", "xu_link_configs", "xu_streams"]
 
-_WORKSPACE = (0.35, 0.2, 0.16)  # half-extents of the robot's slide travel [m] (the scene's joints)
+WORKSPACE = (0.35, 0.2, 0.16)
+"""Half-extents of the book-and-plank robot's slide travel [m] (the scene's joints)."""
 
 
 def xu_streams(seed: int) -> Streams:
@@ -67,7 +68,7 @@ def xu_capabilities(config: XuConfig, side: str) -> Capabilities:
     slides, their travel, the drive rating, the position stiffness)."""
     if side == "local":
         return preset(config.device).capabilities()
-    return Capabilities(3, _WORKSPACE, config.scene.force_limit, config.slave.stiffness)
+    return Capabilities(3, WORKSPACE, config.scene.force_limit, config.slave.stiffness)
 
 
 def _start_at(world: World, position: np.ndarray) -> None:

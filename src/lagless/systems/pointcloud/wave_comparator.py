@@ -11,7 +11,8 @@ The task is that of ``xu_exploration``: the simulated operator (:class:`ContourO
 follows :func:`~lagless.systems.pointcloud.plan.exploration_plan` on an Omega.6 mapped onto the
 book-and-plank scene by ``MAP_ORIGIN`` and ``POSITION_SCALE``: it presses on the book at A,
 slides over the book's edge onto the sloped plank, holds, and leaves at B. The sides are in
-:mod:`lagless.systems.pointcloud.wave_sides`; the result (metrics, figures) in
+:mod:`lagless.systems.pointcloud.wave_sides`, its two halves in
+:mod:`lagless.systems.pointcloud.wave_halves`; the result (metrics, figures) in
 :mod:`lagless.systems.pointcloud.wave_report`.
 
 Choices (measured on this task at 1 s round trip; see ``lagless params xu_wave``):
@@ -39,33 +40,31 @@ Simplification: the robot starts at the tool position that the device origin map
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import mujoco
-import numpy as np
-
-from lagless.clock import TICK, Scheduler, ticks_for
-from lagless.codecs.deadband import DeadbandCoder
 from lagless.config import check, group, param
-from lagless.control import CartesianController, CartesianGains
-from lagless.errors import ConfigError
-from lagless.link import SimulatedLink
-from lagless.operators import DEVICE_PRESETS, ContourOperator, HapticDevice, OperatorParams, device_preset
-from lagless.recorder import Recorder
+from lagless.messages import WaveForward
+from lagless.operators import DEVICE_PRESETS, OperatorParams
 from lagless.results import RunResult
-from lagless.run import schedule_robot_site
+from lagless.run import Plan, run_plan
 from lagless.scenarios.base import ProgressFn
-from lagless.scenarios.loop import OperatorLoop
-from lagless.sensors import Encoders, ForceSensor
-from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
-from lagless.systems.pointcloud.wave_report import xu_wave_result
-from lagless.systems.pointcloud.wave_sides import WAVE_FORCES, WaveLocalSide, WaveMaster, WaveRemoteSide
-from lagless.systems.pointcloud.wave_variables import WaveFilter
-from lagless.systems.pointcloud.world import BookPlankParams, build_book_plank_world
-from lagless.world import World
+from lagless.systems.pointcloud.wave_halves import (
+    WaveLocalHalf,
+    WaveRemoteHalf,
+    wave_capabilities,
+    wave_link_configs,
+    wave_streams,
+)
+from lagless.systems.pointcloud.wave_report import (
+    wave_joint_metrics,
+    wave_local_metrics,
+    wave_remote_metrics,
+    xu_wave_result,
+)
+from lagless.systems.pointcloud.wave_sides import WAVE_FORCES
+from lagless.systems.pointcloud.world import BookPlankParams
 
-__all__ = ["XuWave", "XuWaveConfig"]
+__all__ = ["XuWave", "XuWaveConfig", "wave_plan"]
 
 
 @dataclass(frozen=True)
@@ -127,16 +126,24 @@ class XuWaveConfig:
         check(self)
 
 
-def _place_tool(world: World, position: np.ndarray) -> None:
-    """Put the tool at rest at ``position`` [m] (world frame), the drives holding it there."""
-    world.reset()
-    model, data = world.model, world.data
-    for axis, name in enumerate(("x", "y", "z")):
-        joint = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name))
-        data.qpos[int(model.jnt_qposadr[joint])] = float(position[axis] - world.home[axis])
-    mujoco.mj_forward(model, data)
-    if not np.allclose(world.tool_position(), position, atol=1e-12):
-        raise ConfigError(f"the tool cannot start at {position.tolist()} m (outside the joints' reach)")
+def wave_plan() -> Plan:
+    """The plan of ``xu_wave``: its two halves over a link, and its metrics. Served live,
+    the wave side keeps its own control step, each forward wave a command to the safety
+    layer."""
+    return Plan(
+        name="xu_wave",
+        streams=wave_streams,
+        link_configs=wave_link_configs,
+        build_remote=lambda config, endpoint, rngs: WaveRemoteHalf(config, endpoint, *rngs),
+        build_local=lambda config, endpoint, rngs, live: WaveLocalHalf(config, endpoint),
+        capabilities=wave_capabilities,
+        remote_metrics=wave_remote_metrics,
+        local_metrics=wave_local_metrics,
+        joint_metrics=wave_joint_metrics,
+        result=xu_wave_result,
+        own_control=True,
+        drive_messages=(WaveForward,),
+    )
 
 
 class XuWave:
@@ -148,6 +155,9 @@ class XuWave:
     def default_config(self) -> XuWaveConfig:
         return XuWaveConfig()
 
+    def plan(self) -> Plan:
+        return wave_plan()
+
     def run(
         self,
         config: XuWaveConfig,
@@ -156,101 +166,4 @@ class XuWave:
         on_progress: ProgressFn | None = None,
         profile: bool = False,
     ) -> RunResult:
-        rng = np.random.default_rng(seed)
-        link_rng, sensor_rng = rng.spawn(2)
-        scene = config.scene
-        world = build_book_plank_world(scene)
-        _place_tool(world, MAP_ORIGIN)
-        link = SimulatedLink.symmetric(config.delay, link_rng, jitter=config.jitter, loss=config.loss)
-        b = np.array((config.wave_impedance_xy, config.wave_impedance_xy, config.wave_impedance))
-        # The force floor as a wave [√W]. Simplification: the deadband acts on the 3-D wave's
-        # norm, so it has one floor, converted with the z (normal) impedance.
-        floor = config.deadband_floor / math.sqrt(2.0 * config.wave_impedance)
-        device = HapticDevice(device_preset(config.device))
-        plan = exploration_plan(config.press_force, scene.tool_radius, scene)
-        operator = ContourOperator(config.operator, plan, TICK)
-        master = WaveMaster(b, POSITION_SCALE, config.force_scale, WaveFilter(config.wave_filter, TICK))
-        local = WaveLocalSide(device, link.local, master, DeadbandCoder(config.weber, floor))
-        gains = CartesianGains(
-            stiffness=config.robot_stiffness,
-            damping=config.robot_damping,
-            mass=scene.tool_mass,
-            force_limit=scene.force_limit,
-        )
-        remote = WaveRemoteSide(
-            world,
-            link.remote,
-            CartesianController(gains),
-            ForceSensor(world.tool_force_raw, config.force_noise, sensor_rng),
-            Encoders(world, config.encoder_resolution),
-            b.copy(),
-            b.copy() if config.impedance_matching else 0.0,
-            DeadbandCoder(config.weber, floor),
-            WaveFilter(config.wave_filter, TICK),
-            config.wave_force,
-        )
-        remote.calibrate()
-        hands = OperatorLoop(operator, local, config.operator.hand_mass)
-
-        n = ticks_for(config.duration)
-        layout = {
-            "operator_position": 3,
-            "operator_velocity": 3,
-            "hand_target": 3,
-            "hand_force": 3,
-            "display_force": 3,
-            "robot_position": 3,  # world frame while recording; made relative to MAP_ORIGIN below
-            "robot_command": 3,  # likewise
-            "measured_force": 3,
-            "contact_force": 3,
-            "wave_forward": 3,
-            "wave_backward": 3,
-            "sent_forward": 1,
-            "sent_backward": 1,
-            "segment": 1,
-        }
-        fwd, bwd = link.forward.stats, link.backward.stats
-
-        def row() -> list[float]:
-            return [
-                *device.position.tolist(),
-                *device.velocity.tolist(),
-                *operator.target.tolist(),
-                *hands.hand_force.tolist(),
-                *device.force.tolist(),
-                *world.tool_position().tolist(),
-                *remote.command_position.tolist(),
-                *remote.measured_force.tolist(),
-                *world.contact_force().tolist(),
-                *master.u_out.tolist(),
-                *remote.v_out.tolist(),
-                float(fwd.sent_packets),
-                float(bwd.sent_packets),
-                float(operator.segment),
-            ]
-
-        recorder = Recorder(n, layout, row)
-        scheduler = Scheduler()
-        hands.add_to(scheduler)
-        schedule_robot_site(scheduler, remote, world)
-        scheduler.add("recorder", "haptics", lambda tick, t: recorder.sample(t))
-
-        report = None if on_progress is None else (lambda done: on_progress(done / max(n, 1)))
-        timing = scheduler.run(n, on_progress=report, profile=profile)
-        t, series = recorder.result()
-        series["robot_position"] -= MAP_ORIGIN
-        series["robot_command"] -= MAP_ORIGIN
-        pressing = np.array([w.press for w in plan], dtype=bool)
-        result = xu_wave_result(
-            config,
-            seed,
-            t,
-            series,
-            link,
-            pressing,
-            (local.hold_energy, remote.hold_energy),
-            timing.sim_time_s,
-            timing.wall_time_s,
-        )
-        result.timing = timing
-        return result
+        return run_plan(wave_plan(), config, seed=seed, on_progress=on_progress, profile=profile)

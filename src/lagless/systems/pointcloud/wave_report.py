@@ -14,15 +14,14 @@ import numpy as np
 
 from lagless.clock import TICK
 from lagless.config import as_dict
-from lagless.link import ChannelStats, SimulatedLink
-from lagless.metrics import energy_generated, link_metrics, port_energy, rms, timing_metrics
-from lagless.results import FigureSpec, MetricValue, Panel, RunResult
-from lagless.systems.pointcloud.plan import POSITION_SCALE
+from lagless.metrics import energy_generated, port_energy, rms
+from lagless.results import FigureSpec, MetricValue, Panel, RunResult, narrowed
+from lagless.systems.pointcloud.plan import POSITION_SCALE, exploration_plan
 
 if TYPE_CHECKING:
     from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
 
-__all__ = ["UNITS", "xu_wave_result"]
+__all__ = ["UNITS", "wave_joint_metrics", "wave_local_metrics", "wave_remote_metrics", "xu_wave_result"]
 
 UNITS = {
     "operator_position": "m",
@@ -39,13 +38,16 @@ UNITS = {
     "wave_backward": "√W",
     "sent_forward": "-",
     "sent_backward": "-",
+    "hold_energy_forward": "J",
+    "hold_energy_backward": "J",
     "segment": "-",
     "operator_energy": "J",
     "packet_rate_forward": "1/s",
     "packet_rate_backward": "1/s",
 }
 """The unit of every recorded series (positions: device frame for the device, robot minus
-``MAP_ORIGIN`` for the robot; wave variables in √W = √(N·m/s); sent_*: packets sent so far)."""
+``MAP_ORIGIN`` for the robot; wave variables in √W = √(N·m/s); sent_*: packets sent so far;
+hold_energy_*: the deadband's hold energy so far)."""
 
 
 def _shift(values: np.ndarray, ticks: int) -> tuple[np.ndarray, np.ndarray]:
@@ -55,12 +57,95 @@ def _shift(values: np.ndarray, ticks: int) -> tuple[np.ndarray, np.ndarray]:
     return out, valid
 
 
-def _per_tick_rate(stats: ChannelStats, t: np.ndarray, duration: float) -> np.ndarray:
-    """The packets sent per second in each sample's 1 s bin [1/s]."""
-    _, rates, _ = stats.per_second(duration)
-    index = np.clip((t + 1e-9).astype(int), 0, len(rates) - 1)
-    out: np.ndarray = rates[index]
+def _per_second(sent: np.ndarray) -> np.ndarray:
+    """The packets sent per second in each sample's 1 s bin [1/s], from the packets sent so
+    far at each 1 ms sample (a last, shorter bin scaled by its length)."""
+    if not len(sent):
+        return np.zeros(0)
+    per_tick = round(1.0 / TICK)
+    bins = np.arange(len(sent)) // per_tick
+    totals = np.zeros(int(bins[-1]) + 1)
+    np.maximum.at(totals, bins, sent)
+    per_bin = np.diff(totals, prepend=0.0)
+    width = np.minimum(per_tick, len(sent) - per_tick * np.arange(len(totals))) * TICK
+    out: np.ndarray = (per_bin / width)[bins]
     return out
+
+
+def _in_contact(config: XuWaveConfig, series: dict[str, np.ndarray]) -> np.ndarray:
+    """Where the slave's measured force exceeds ``contact_threshold``."""
+    return np.asarray(np.linalg.norm(series["measured_force"], axis=1) > config.contact_threshold)
+
+
+def _final(values: np.ndarray) -> float:
+    return float(values[-1]) if values.size else 0.0
+
+
+def wave_local_metrics(config: XuWaveConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """The operator's port: energy, stability (every series finite, and no more energy
+    generated than the config's tolerance), the largest displayed force, and the forward
+    deadband's hold energy. Adds the series ``operator_energy`` [J],
+    ``device_position_scaled`` [m] and ``packet_rate_forward`` [1/s]."""
+    energy = port_energy(series["hand_force"], series["operator_velocity"], TICK)
+    series["operator_energy"] = energy
+    series["device_position_scaled"] = POSITION_SCALE * series["operator_position"]
+    series["packet_rate_forward"] = _per_second(series["sent_forward"])
+    generated = energy_generated(energy)
+    finite = all(np.isfinite(v).all() for v in series.values())
+    return {
+        "stable": bool(finite and generated <= config.energy_tolerance),
+        "energy_generated_J": generated,
+        "operator_energy_J": _final(energy),
+        "max_operator_force_N": float(np.max(np.linalg.norm(series["display_force"], axis=1), initial=0.0)),
+        "deadband_energy_forward_J": _final(series["hold_energy_forward"]),
+    }
+
+
+def wave_remote_metrics(config: XuWaveConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """The contact and the backward packets: the true contact force, the contact time, the
+    backward packet rate in contact and the backward deadband's hold energy. Adds the
+    series ``packet_rate_backward`` [1/s]."""
+    series["packet_rate_backward"] = _per_second(series["sent_backward"])
+    in_contact = _in_contact(config, series)
+    contact_s = float(np.count_nonzero(in_contact) * TICK)
+    sent = np.diff(series["sent_backward"], prepend=0.0)
+    truth = np.linalg.norm(series["contact_force"], axis=1)
+    return {
+        "max_contact_force_N": float(np.max(truth, initial=0.0)),
+        "mean_contact_force_N": float(truth[in_contact].mean()) if in_contact.any() else 0.0,
+        "contact_time_s": contact_s,
+        "packet_rate_contact_hz": float(sent[in_contact].sum() / contact_s) if contact_s else 0.0,
+        "deadband_energy_backward_J": _final(series["hold_energy_backward"]),
+    }
+
+
+def wave_joint_metrics(config: XuWaveConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """What needs both halves' series: force and position tracking (the receiving side's
+    series shifted by the one-way delay), the slave's contact while the operator presses,
+    and the forward packet rate in contact."""
+    one_way = round(config.delay / 2 / TICK)
+    in_contact = _in_contact(config, series)
+    contact_s = float(np.count_nonzero(in_contact) * TICK)
+    sent = np.diff(series["sent_forward"], prepend=0.0)
+    # Force tracking: the displayed force against the measured force one way earlier.
+    remote_force, valid = _shift(config.force_scale * series["measured_force"], one_way)
+    force_rms = rms((series["display_force"] - remote_force)[valid])
+    # Position tracking: the robot against the scaled device one way earlier.
+    device_then, valid_p = _shift(POSITION_SCALE * series["operator_position"], one_way)
+    position_error = (series["robot_position"] - device_then)[valid_p]
+    # The slave keeps contact while the operator presses (the plan shifted by the forward delay).
+    scene = config.scene
+    plan = exploration_plan(config.press_force, scene.tool_radius, scene)
+    pressing = np.array([w.press for w in plan], dtype=bool)
+    segment_then, valid_s = _shift(series["segment"].astype(int), one_way)
+    pressed = valid_s & pressing[np.clip(segment_then, 0, len(pressing) - 1)]
+    return {
+        "contact_fraction_pressing": float(in_contact[pressed].mean()) if pressed.any() else 0.0,
+        "force_tracking_rms_N": force_rms,
+        "position_error_rms_m": rms(position_error),
+        "final_position_error_m": float(np.linalg.norm(position_error[-1])) if len(position_error) else 0.0,
+        "packet_rate_contact_forward_hz": float(sent[in_contact].sum() / contact_s) if contact_s else 0.0,
+    }
 
 
 def xu_wave_result(
@@ -68,63 +153,10 @@ def xu_wave_result(
     seed: int,
     t: np.ndarray,
     series: dict[str, np.ndarray],
-    link: SimulatedLink,
-    pressing: np.ndarray,
-    hold_energy: tuple[float, float],
-    sim_time: float,
-    wall_time: float,
+    metrics: dict[str, MetricValue],
 ) -> RunResult:
-    """The run's :class:`RunResult`: ``series`` completed, metrics, figures.
-
-    pressing: for each waypoint of the plan, whether the operator presses during it;
-    hold_energy: the energy the deadband's hold put into the forward and backward waves [J].
-    """
-    one_way = round(config.delay / 2 / TICK)
-    energy = port_energy(series["hand_force"], series["operator_velocity"], TICK)
-    series["operator_energy"] = energy
-    series["device_position_scaled"] = POSITION_SCALE * series["operator_position"]
-    duration = max(sim_time, TICK)
-    series["packet_rate_forward"] = _per_tick_rate(link.forward.stats, t, duration)
-    series["packet_rate_backward"] = _per_tick_rate(link.backward.stats, t, duration)
-    generated = energy_generated(energy)
-    finite = all(np.isfinite(v).all() for v in series.values())
-
-    measured = np.linalg.norm(series["measured_force"], axis=1)
-    in_contact = measured > config.contact_threshold
-    contact_s = float(np.count_nonzero(in_contact) * TICK)
-    sent_fwd = np.diff(series["sent_forward"], prepend=0.0)
-    sent_bwd = np.diff(series["sent_backward"], prepend=0.0)
-    truth = np.linalg.norm(series["contact_force"], axis=1)
-
-    # Force tracking: the displayed force against the measured force one way earlier.
-    remote_force, valid = _shift(config.force_scale * series["measured_force"], one_way)
-    force_rms = rms((series["display_force"] - remote_force)[valid])
-    # Position tracking: the robot against the scaled device one way earlier.
-    device_then, valid_p = _shift(series["device_position_scaled"], one_way)
-    position_error = (series["robot_position"] - device_then)[valid_p]
-    # The slave keeps contact while the operator presses (the plan shifted by the forward delay).
-    segment_then, valid_s = _shift(series["segment"].astype(int), one_way)
-    pressed = valid_s & pressing[np.clip(segment_then, 0, len(pressing) - 1)]
-
-    metrics: dict[str, MetricValue] = {
-        "stable": bool(finite and generated <= config.energy_tolerance),
-        "energy_generated_J": generated,
-        "operator_energy_J": float(energy[-1]) if energy.size else 0.0,
-        "max_operator_force_N": float(np.max(np.linalg.norm(series["display_force"], axis=1), initial=0.0)),
-        "max_contact_force_N": float(np.max(truth, initial=0.0)),
-        "mean_contact_force_N": float(truth[in_contact].mean()) if in_contact.any() else 0.0,
-        "contact_time_s": contact_s,
-        "contact_fraction_pressing": float(in_contact[pressed].mean()) if pressed.any() else 0.0,
-        "force_tracking_rms_N": force_rms,
-        "position_error_rms_m": rms(position_error),
-        "final_position_error_m": float(np.linalg.norm(position_error[-1])) if len(position_error) else 0.0,
-        "packet_rate_contact_hz": float(sent_bwd[in_contact].sum() / contact_s) if contact_s else 0.0,
-        "packet_rate_contact_forward_hz": float(sent_fwd[in_contact].sum() / contact_s) if contact_s else 0.0,
-        "deadband_energy_forward_J": float(hold_energy[0]),
-        "deadband_energy_backward_J": float(hold_energy[1]),
-        **link_metrics(link.forward.stats, link.backward.stats, duration),
-        **timing_metrics(sim_time, wall_time),
-    }
+    """The :class:`RunResult` of ``xu_wave`` for the series recorded (both halves', or one
+    half's: the units, figures and MCAP topics are narrowed to the series present)."""
     figures = (
         FigureSpec(
             "position",
@@ -168,9 +200,11 @@ def xu_wave_result(
             "wave_backward",
             "sent_forward",
             "sent_backward",
+            "hold_energy_forward",
+            "hold_energy_backward",
             "packet_rate_forward",
             "packet_rate_backward",
         ),
     }
-    units = {name: UNITS[name] for name in series}
-    return RunResult("xu_wave", as_dict(config), seed, t, series, units, metrics, figures, topics)
+    units, kept, topics = narrowed(series, UNITS, figures, topics)
+    return RunResult("xu_wave", as_dict(config), seed, t, series, units, metrics, kept, topics)

@@ -46,6 +46,7 @@ from lagless.link import Endpoint
 from lagless.local import LocalSide
 from lagless.messages import NewestOnly, Packet, WaveBackward, WaveForward
 from lagless.operators.device import HapticDevice
+from lagless.safety.side import Actuated
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.wave_variables import (
     Impedance,
@@ -156,6 +157,9 @@ class WaveRemoteSide:
     The position command x_sd is the integral of the velocity command ẋ_sd, started at the
     tool's position at construction (the device origin maps there).
     hold_energy: as :attr:`WaveLocalSide.hold_energy`, for v_s [J].
+    home, position_scale: where the device origin maps [m], world frame (default: the tool's
+    position at construction), and the robot displacement per device displacement; what
+    a safety layer needs to read the operator's positions.
     """
 
     def __init__(
@@ -170,12 +174,15 @@ class WaveRemoteSide:
         coder: DeadbandCoder,
         wave_filter: WaveFilter,
         wave_force: str = "controller",
+        home: np.ndarray | None = None,
+        position_scale: float = 1.0,
     ) -> None:
         if wave_force not in WAVE_FORCES:
             raise ConfigError(f"wave_force must be one of {', '.join(WAVE_FORCES)}, got {wave_force!r}")
         if not (np.isfinite(matching).all() and (np.asarray(matching) >= 0).all()):
             raise ConfigError(f"matching must be a damping >= 0 N·s/m, got {matching!r}")
         self.world = world
+        self.drives: Actuated = world  # the Cartesian drives (a safety layer may stand between)
         self.endpoint = endpoint
         self.controller = controller
         self.force_sensor = force_sensor
@@ -193,6 +200,8 @@ class WaveRemoteSide:
         self.u_in = np.zeros(3)  # the held forward wave u_s [√W]
         self.v_out = np.zeros(3)  # the backward wave computed this tick, v_s [√W]
         self.command_position = self.position.copy()  # x_sd [m], world frame
+        self.home = self.position.copy() if home is None else np.asarray(home, dtype=float)
+        self.position_scale = position_scale
         self.command_velocity = np.zeros(3)  # ẋ_sd [m/s]
         self.port_force = np.zeros(3)  # F_s [N]
         self.hold_energy = 0.0
@@ -219,7 +228,7 @@ class WaveRemoteSide:
         self.command_velocity = np.asarray(command)
         self.port_force = np.asarray(force)
         self.v_out = np.asarray(v)
-        self.world.apply_actuator_forces(
+        self.drives.apply_actuator_forces(
             self.controller.force(self.command_position, self.command_velocity, self.position, self.velocity)
         )
         if self.coder.update_inplace(self.v_out):

@@ -1,0 +1,222 @@
+"""The two halves of ``xu_wave``: the robot site and the operator's site of wave-variable
+teleoperation with deadband coding.
+
+The simulated run composes both over a simulated link (:func:`~lagless.run.run_plan`); a
+live run (``lagless serve remote|local xu_wave``) builds one of them on each machine. The
+wave side keeps its own control step behind the safety layer: a forward wave carries no
+position, so each one counts there as a command to stay where the robot is
+(:class:`~lagless.safety.SafeCommandedSide`'s ``drive_messages``).
+
+* :class:`WaveRemoteHalf`: the book-and-plank world with the tool placed at ``MAP_ORIGIN``,
+  the robot's force sensor and encoders, and :class:`~lagless.systems.pointcloud.wave_sides.WaveRemoteSide`.
+* :class:`WaveLocalHalf`: the contour-following operator (the ``xu_exploration`` plan), the
+  haptic device and :class:`~lagless.systems.pointcloud.wave_sides.WaveLocalSide`.
+
+Each records its own series, the packets it sent so far and its deadband's hold energy
+included, so that the metrics come from the series alone
+(:mod:`lagless.systems.pointcloud.wave_report`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, ClassVar
+
+import mujoco
+import numpy as np
+
+from lagless.clock import TICK, Scheduler, StepFn
+from lagless.codecs.deadband import DeadbandCoder
+from lagless.control import CartesianController, CartesianGains
+from lagless.errors import ConfigError
+from lagless.link import Capabilities, ChannelConfig, Endpoint
+from lagless.operators import ContourOperator, HapticDevice, device_preset
+from lagless.run import HalfDefaults, Streams, schedule_robot_site
+from lagless.scenarios.loop import OperatorLoop
+from lagless.sensors import Encoders, ForceSensor
+from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
+from lagless.systems.pointcloud.sides import WORKSPACE
+from lagless.systems.pointcloud.wave_sides import WaveLocalSide, WaveMaster, WaveRemoteSide
+from lagless.systems.pointcloud.wave_variables import WaveFilter
+from lagless.systems.pointcloud.world import build_book_plank_world
+from lagless.world import World
+
+if TYPE_CHECKING:
+    from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
+
+__all__ = ["WaveLocalHalf", "WaveRemoteHalf", "wave_capabilities", "wave_link_configs", "wave_streams"]
+
+
+def wave_streams(seed: int) -> Streams:
+    """The streams of a run with ``seed``: the seed's children 0 (the link's) and 1 (the
+    force sensor's noise)."""
+    link_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
+    return Streams(link_rng, (sensor_rng,))
+
+
+def wave_link_configs(config: XuWaveConfig) -> tuple[ChannelConfig, ChannelConfig]:
+    """The (forward, backward) channels: each half the round-trip delay, with the config's
+    jitter and loss."""
+    channel = ChannelConfig(delay=config.delay / 2, jitter=config.jitter, loss=config.loss)
+    return channel, channel
+
+
+def wave_capabilities(config: XuWaveConfig, side: str) -> Capabilities:
+    """What ``side``'s device can do: the operator's haptic device, or the robot (three
+    slides, their travel, the drive rating, the position stiffness)."""
+    if side == "local":
+        return device_preset(config.device).capabilities()
+    return Capabilities(3, WORKSPACE, config.scene.force_limit, config.robot_stiffness)
+
+
+def _impedance(config: XuWaveConfig) -> np.ndarray:
+    """The diagonal wave impedance b (x, y, z) [N·s/m]."""
+    return np.array((config.wave_impedance_xy, config.wave_impedance_xy, config.wave_impedance))
+
+
+def _deadband(config: XuWaveConfig) -> DeadbandCoder:
+    """One direction's deadband coder. Its force floor as a wave [√W]; simplification: the
+    deadband acts on the 3-D wave's norm, so it has one floor, converted with the z (normal)
+    impedance."""
+    floor = config.deadband_floor / math.sqrt(2.0 * config.wave_impedance)
+    return DeadbandCoder(config.weber, floor)
+
+
+def _place_tool(world: World, position: np.ndarray) -> None:
+    """Put the tool at rest at ``position`` [m] (world frame), the drives holding it there."""
+    world.reset()
+    model, data = world.model, world.data
+    for axis, name in enumerate(("x", "y", "z")):
+        joint = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name))
+        data.qpos[int(model.jnt_qposadr[joint])] = float(position[axis] - world.home[axis])
+    mujoco.mj_forward(model, data)
+    if not np.allclose(world.tool_position(), position, atol=1e-12):
+        raise ConfigError(f"the tool cannot start at {position.tolist()} m (outside the joints' reach)")
+
+
+class WaveRemoteHalf(HalfDefaults):
+    """The robot site of ``xu_wave`` (see the module notes).
+
+    config: the scenario's parameters
+    endpoint: the remote side's end of the link
+    sensor_rng: the generator of the force sensor's noise
+
+    The force sensor is tared at construction, with the tool at rest in free space.
+    """
+
+    layout: ClassVar[dict[str, int]] = {
+        "robot_position": 3,
+        "robot_command": 3,
+        "measured_force": 3,
+        "contact_force": 3,
+        "wave_backward": 3,
+        "sent_backward": 1,
+        "hold_energy_backward": 1,
+    }
+    """The recorded series and their widths: positions in the world frame while recording,
+    made relative to ``MAP_ORIGIN`` by :meth:`finish`; ``sent_backward`` the packets sent so
+    far, ``hold_energy_backward`` the deadband's hold energy so far [J]."""
+
+    def __init__(self, config: XuWaveConfig, endpoint: Endpoint, sensor_rng: np.random.Generator) -> None:
+        scene = config.scene
+        self.world = world = build_book_plank_world(scene)
+        _place_tool(world, MAP_ORIGIN)
+        gains = CartesianGains(
+            stiffness=config.robot_stiffness,
+            damping=config.robot_damping,
+            mass=scene.tool_mass,
+            force_limit=scene.force_limit,
+        )
+        b = _impedance(config)
+        self.remote = WaveRemoteSide(
+            world,
+            endpoint,
+            CartesianController(gains),
+            ForceSensor(world.tool_force_raw, config.force_noise, sensor_rng),
+            Encoders(world, config.encoder_resolution),
+            b.copy(),
+            b.copy() if config.impedance_matching else 0.0,
+            _deadband(config),
+            WaveFilter(config.wave_filter, TICK),
+            config.wave_force,
+            home=MAP_ORIGIN,
+            position_scale=POSITION_SCALE,
+        )
+        self.remote.calibrate()
+        self._endpoint = endpoint
+
+    def schedule(self, scheduler: Scheduler, control: StepFn | None = None) -> None:
+        """The robot site's components (:func:`~lagless.run.schedule_robot_site`)."""
+        schedule_robot_site(scheduler, self.remote, self.world, control)
+
+    def row(self) -> list[float]:
+        """This tick's values of :attr:`layout`."""
+        remote, world = self.remote, self.world
+        return [
+            *world.tool_position().tolist(),
+            *remote.command_position.tolist(),
+            *remote.measured_force.tolist(),
+            *world.contact_force().tolist(),
+            *remote.v_out.tolist(),
+            float(self._endpoint.stats_out.sent_packets),
+            remote.hold_energy,
+        ]
+
+    def finish(self, series: dict[str, np.ndarray]) -> None:
+        """Make the robot's positions relative to ``MAP_ORIGIN``, in place."""
+        series["robot_position"] -= MAP_ORIGIN
+        series["robot_command"] -= MAP_ORIGIN
+
+
+class WaveLocalHalf(HalfDefaults):
+    """The operator's site of ``xu_wave`` (see the module notes).
+
+    config: the scenario's parameters
+    endpoint: the local side's end of the link
+    """
+
+    layout: ClassVar[dict[str, int]] = {
+        "operator_position": 3,
+        "operator_velocity": 3,
+        "hand_target": 3,
+        "hand_force": 3,
+        "display_force": 3,
+        "wave_forward": 3,
+        "sent_forward": 1,
+        "hold_energy_forward": 1,
+        "segment": 1,
+    }
+    """The recorded series and their widths; ``sent_forward`` is the packets sent so far,
+    ``hold_energy_forward`` the deadband's hold energy so far [J], ``segment`` the plan's
+    waypoint the operator is heading for."""
+
+    def __init__(self, config: XuWaveConfig, endpoint: Endpoint) -> None:
+        scene = config.scene
+        self.device = HapticDevice(device_preset(config.device))
+        plan = exploration_plan(config.press_force, scene.tool_radius, scene)
+        self.operator = ContourOperator(config.operator, plan, TICK)
+        self.master = WaveMaster(
+            _impedance(config), POSITION_SCALE, config.force_scale, WaveFilter(config.wave_filter, TICK)
+        )
+        self.local = WaveLocalSide(self.device, endpoint, self.master, _deadband(config))
+        self.hands = OperatorLoop(self.operator, self.local, config.operator.hand_mass)
+        self._endpoint = endpoint
+
+    def schedule(self, scheduler: Scheduler) -> None:
+        """Add "operator", "local" and "device" to ``scheduler``, at the haptic rate."""
+        self.hands.add_to(scheduler)
+
+    def row(self) -> list[float]:
+        """This tick's values of :attr:`layout`."""
+        device = self.device
+        return [
+            *device.position.tolist(),
+            *device.velocity.tolist(),
+            *self.operator.target.tolist(),
+            *self.hands.hand_force.tolist(),
+            *device.force.tolist(),
+            *self.master.u_out.tolist(),
+            float(self._endpoint.stats_out.sent_packets),
+            self.local.hold_energy,
+            float(self.operator.segment),
+        ]
