@@ -16,7 +16,8 @@ from lagless.operators.device import HapticDevice, device_preset, device_step, s
 from lagless.systems.space.fixtures import catching_fixtures, fixture_force
 from lagless.systems.space.phantom import kernels as pk
 from lagless.systems.space.phantom.robot import VirtualRobot
-from lagless.systems.space.world import cartesian_servo, pod_forces
+from lagless.systems.space.servo import cartesian_servo
+from lagless.systems.space.world import pod_forces
 
 pytestmark = pytest.mark.skipif(not jit.ENABLED, reason="kernels run interpreted (LAGLESS_JIT=0)")
 
@@ -108,10 +109,8 @@ def test_world_kernels(target, q, v, yaw):
             np.zeros(3),
             np.array((0.01, 0.0, -0.01)),
         )
-        gains = np.array((10.0, 40.0, 50.0, 0.0, 0.0, 10.0, 1.0, 2.0, 2.0, 1.0, 1.0, 1.0))
-        servo(
-            gains, np.zeros(3), np.array(target), np.zeros(3), qpos, qvel, ctrl, 0, 0, 0, integral, 0.002, 8.5
-        )
+        gains = np.array((10.0, 40.0, 50.0, 0.0, 0.0, 10.0, 1.0, 2.0, 2.0))
+        servo(gains, np.array(target), np.zeros(3), qpos[:3], qvel[:3], integral, 0.002, 8.5, ctrl)
         xfrc, tether = np.zeros((3, 6)), np.array((0.004, -0.002))
         forces(xfrc, 1, qpos, 3, -0.0005, 0.0008, 0.998, 0.0003, tether, 0.3, -1.2, 0.01)
         outs.append(np.concatenate((ctrl, integral, xfrc.ravel(), tether)))

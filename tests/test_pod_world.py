@@ -11,10 +11,31 @@ import numpy as np
 import pytest
 
 from lagless.errors import ConfigError
+from lagless.sensors import IdealEncoders
+from lagless.systems.space.servo import PodServo
 from lagless.systems.space.world import PAPER_TILT_ACCEL, PodWorld, PodWorldParams, build_pod_world
 
 QUIET = {"tether_force_std": 0.0, "drag": 0.0, "angular_drag": 0.0}  # no unmodelled disturbances
 FREE = {**QUIET, "tilt_accel_x": 0.0, "tilt_accel_y": 0.0}  # and a level floor
+
+
+class _Robot:
+    """The world with the robot's position servo, as the robot site runs them each tick: the
+    servo (on its period) from the encoders, its force to the drives, then the physics.
+    Made after the world's last reset."""
+
+    def __init__(self, world: PodWorld) -> None:
+        self.world = world
+        self.encoders = IdealEncoders(world)
+        self.servo = PodServo(world.params, world.home, world.drive_forces())
+        self.tick = 0
+
+    def step(self) -> None:
+        position, velocity = self.encoders.read()
+        self.servo.step(self.tick, position, velocity)
+        self.world.apply_actuator_forces(self.servo.force)
+        self.world.step()
+        self.tick += 1
 
 
 def _normal(world: PodWorld) -> np.ndarray:
@@ -39,8 +60,9 @@ def _run_through_first_contact(world: PodWorld, limit: int = 2000) -> int:
     """Step until the first contact with the effector has begun and the surfaces have just
     parted (or ``limit`` steps); return the steps taken."""
     began = False
+    robot = _Robot(world)
     for k in range(limit):
-        world.step()
+        robot.step()
         touching = bool(world.contacts())
         if began and not touching:
             return k
@@ -170,12 +192,13 @@ def test_the_servo_tracks_a_step_with_the_overshoot_of_its_gains(effector: str, 
     expected = math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2))
     step = np.zeros(3)
     step[axis] = 0.05
-    world.set_target(world.home + step)
+    robot = _Robot(world)
+    robot.servo.set_target(world.home + step)
     trace = []
     for _ in range(4000):
-        world.step()
+        robot.step()
         trace.append(world.tool_position() - world.home)
-        assert np.all(np.abs(world.motor_commands()) <= 8.5)
+        assert np.all(np.abs(world.drive_forces()) <= 8.5)
     x = np.array(trace)
     overshoot = x[:, axis].max() / 0.05 - 1.0
     assert expected - 0.01 < overshoot < expected + 0.04
@@ -186,23 +209,26 @@ def test_the_servo_tracks_a_step_with_the_overshoot_of_its_gains(effector: str, 
 
 def test_the_servo_respects_the_force_limit_and_refuses_bad_targets() -> None:
     world = build_pod_world(PodWorldParams(kp_y=2000.0, kd_y=20.0))
-    world.set_target(world.home + np.array((0.0, 0.1, 0.0)))
+    robot = _Robot(world)
+    servo = robot.servo
+    servo.set_target(world.home + np.array((0.0, 0.1, 0.0)))
     peak = 0.0
     for _ in range(200):
-        world.step()
-        peak = max(peak, abs(float(world.motor_commands()[1])))
+        robot.step()
+        peak = max(peak, abs(float(world.drive_forces()[1])))
     assert peak == pytest.approx(8.5)
-    target = world.target
-    world.set_target((math.nan, 0.0, math.inf))  # a non-finite axis keeps its target
-    assert world.target == pytest.approx((target[0], 0.0, target[2]))
+    target = servo.target
+    servo.set_target((math.nan, 0.0, math.inf))  # a non-finite axis keeps its target
+    assert servo.target == pytest.approx((target[0], 0.0, target[2]))
     with pytest.raises(ConfigError, match="3 numbers"):
-        world.set_target((0.0, 0.0))
+        servo.set_target((0.0, 0.0))
 
 
 def test_the_force_sensor_reads_the_effectors_weight_at_rest() -> None:
     world = build_pod_world(PodWorldParams(effector="gripper", gripper_mass=0.1))
+    robot = _Robot(world)
     for _ in range(100):
-        world.step()
+        robot.step()
     force, _ = world.tool_wrench_raw()
     assert force == pytest.approx((0.0, 0.0, -0.1 * 9.81), abs=1e-9)
     assert world.contact_force() == pytest.approx((0.0, 0.0, 0.0))
@@ -216,8 +242,9 @@ def test_the_gripper_catches_a_pod_arriving_face_on_slowly() -> None:
     pod and the gripper move together."""
     world = build_pod_world(PodWorldParams(effector="gripper", **FREE))
     _launch_at_effector(world, 0.15)
+    robot = _Robot(world)
     for _ in range(300):
-        world.step()
+        robot.step()
     assert world.caught and world.hit_count == 0
     assert world.catch_time == pytest.approx(0.2, abs=0.003)
     (impact,) = world.impacts
@@ -232,7 +259,7 @@ def test_the_gripper_catches_a_pod_arriving_face_on_slowly() -> None:
     moved = world.tool_position()
     travel = 0.0
     for _ in range(1500):
-        world.step()
+        robot.step()
         travel = max(travel, float(np.linalg.norm(world.tool_position() - moved)))
         assert np.abs(offset() - before).max() < 1e-3
     assert travel > 0.01  # the pair swings on the servo's spring, together
@@ -279,11 +306,12 @@ def test_a_catch_is_deterministic_by_seed() -> None:
     def run(seed: int) -> np.ndarray:
         world = build_pod_world(PodWorldParams(effector="gripper"), np.random.default_rng(seed))
         _launch_at_effector(world, 0.4, gap=0.05)
+        robot = _Robot(world)
         rows = []
         for _ in range(600):
-            world.step()
+            robot.step()
             rows.append(
-                (*world.pod_pose(), *world.pod_velocity(), *world.tool_position(), *world.motor_commands())
+                (*world.pod_pose(), *world.pod_velocity(), *world.tool_position(), *world.drive_forces())
             )
         rows.append(
             (float(world.caught), world.catch_time or -1.0, world.hit_count, 0, 0, 0, 0, 0, 0, 0, 0, 0)
@@ -305,13 +333,14 @@ def test_the_pad_pushes_the_pod_momentum_comes_from_the_contact() -> None:
     most."""
     world = build_pod_world(PodWorldParams(effector="pad", **FREE))
     world.reset(world.facing_pose(0.01))
+    robot = _Robot(world)
     n = np.array((*_normal(world), 0.0))
     impulse = np.zeros(3)
     deepest = 0.0
     for k in range(1500):
         s = min(k * world.timestep, 1.0) * 0.1
-        world.set_target(world.home + s * n, (0.1 * n) if s < 0.1 else (0.0, 0.0, 0.0))
-        world.step()
+        robot.servo.set_target(world.home + s * n, (0.1 * n) if s < 0.1 else (0.0, 0.0, 0.0))
+        robot.step()
         impulse -= world.contact_force() * world.timestep  # the force on the pod
         for c in world.contacts():
             deepest = min(deepest, c.distance)
@@ -335,8 +364,9 @@ def test_a_face_on_contact_has_the_stiffness_configured(effector: str, stiffness
     )
     world = build_pod_world(params)
     world.reset(world.facing_pose(0.0))
+    robot = _Robot(world)
     for _ in range(10_000):
-        world.step()
+        robot.step()
     contacts = world.contacts()
     assert len(contacts) == 4  # the corners of the effector's face
     penetration = -float(np.mean([c.distance for c in contacts]))

@@ -1,5 +1,6 @@
-"""The pod test-bed's remote side (lagless.systems.space.remote): commands drive the robot, the tracker's
-poses and the robot state go back as messages, and a pose survives the codec."""
+"""The pod test-bed's remote side (lagless.systems.space.remote): commands drive the robot
+through its servo, the tracker's poses and the robot state (from the robot's sensors) go
+back as messages, and a pose survives the codec."""
 
 from __future__ import annotations
 
@@ -10,8 +11,10 @@ from lagless.clock import Rate
 from lagless.errors import DecodeError
 from lagless.link import ChannelConfig, SimulatedLink
 from lagless.messages import OperatorCommand, PodPose, RobotState, decode, encode
+from lagless.sensors import ForceSensor, IdealEncoders
 from lagless.systems.space.fiducial import FiducialParams, FiducialTracker
 from lagless.systems.space.remote import PodRemoteSide
+from lagless.systems.space.servo import PodServo, nominal_impedance
 from lagless.systems.space.world import build_pod_world
 
 
@@ -30,7 +33,17 @@ def test_commands_move_the_robot_and_poses_come_back_at_the_tracker_rate() -> No
         lambda: tuple(world.fiducial_pose()), FiducialParams(), np.random.default_rng(2)
     )
     home = world.tool_position().copy()
-    remote = PodRemoteSide(world, link.remote, tracker, Rate(10), home)
+    remote = PodRemoteSide(
+        world,
+        link.remote,
+        PodServo(world.params, world.home, world.drive_forces()),
+        nominal_impedance(world.params),
+        IdealEncoders(world),
+        ForceSensor(world.tool_force_raw, 0.0, np.random.default_rng(3)),
+        tracker,
+        Rate(10),
+        home,
+    )
     for k in range(2000):
         t = k * 1e-3
         if k % 10 == 0:

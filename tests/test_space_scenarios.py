@@ -12,7 +12,8 @@ from lagless.scenarios import get_scenario
 from lagless.systems.space.catching import SpaceCatching, draw_launch
 from lagless.systems.space.interceptor import InterceptingOperator
 from lagless.systems.space.report import prediction_errors
-from lagless.systems.space.trial import make_estimator, pod_params, replay_predictions, run_trial
+from lagless.systems.space.setup import make_estimator, pod_params
+from lagless.systems.space.trial import replay_predictions, run_trial
 from lagless.systems.space.world import robot_home
 
 

@@ -6,7 +6,7 @@ give the tool's position and velocity from quantised joint encoders. The camera 
 planar system's stereo camera and the point-cloud system's ToF camera.
 """
 
-from lagless.sensors.encoders import Encoders
+from lagless.sensors.encoders import Encoders, IdealEncoders
 from lagless.sensors.force import ForceSensor
 
-__all__ = ["Encoders", "ForceSensor"]
+__all__ = ["Encoders", "ForceSensor", "IdealEncoders"]

@@ -16,7 +16,7 @@ import numpy.typing as npt
 from lagless.errors import ConfigError
 from lagless.world.world import World
 
-__all__ = ["Encoders"]
+__all__ = ["Encoders", "IdealEncoders"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -66,3 +66,24 @@ class Encoders:
         position = np.array((hx + nx * r, hy + ny * r, hz + nz * r))
         velocity = np.array(((nx - bx) * cv, (ny - by) * cv, (nz - bz) * cv))
         return position, velocity
+
+
+class IdealEncoders:
+    """Exact tool position and velocity (simplification: encoders of no resolution, for a
+    robot whose encoders the model does not describe).
+
+    world: the world to read
+    """
+
+    def __init__(self, world: World) -> None:
+        self._world = world
+        self._home: list[float] = world.home.tolist()
+
+    def read(self) -> tuple[FloatArray, FloatArray]:
+        """Tool position (3,) [m], world frame (home + joint positions), and velocity (3,)
+        [m/s] (the joint velocities)."""
+        w = self._world
+        qx, qy, qz = w.joint_positions.tolist()
+        vx, vy, vz = w.joint_velocities.tolist()
+        hx, hy, hz = self._home
+        return np.array((hx + qx, hy + qy, hz + qz)), np.array((vx, vy, vz))

@@ -138,6 +138,8 @@ class World:
                 )
         self._u = slice(aids[0], aids[0] + 3)
         self._gear = m.actuator_gear[self._u, 0].copy()
+        gx, gy, gz = self._gear.tolist()
+        self._gears = (float(gx), float(gy), float(gz))
         self._bodies = {mujoco.mj_id2name(m, obj.mjOBJ_BODY, i) or f"body{i}": i for i in range(m.nbody)}
         self._geom_names = [mujoco.mj_id2name(m, obj.mjOBJ_GEOM, i) or f"geom{i}" for i in range(m.ngeom)]
         # the bodies that move with the tool: it and its ancestors below the world body; the
@@ -205,7 +207,13 @@ class World:
             raise ConfigError(f"actuator forces must be 3 numbers [N], got {force!r}") from None
         if fx - fx != 0.0 or fy - fy != 0.0 or fz - fz != 0.0:  # nan or inf
             fx, fy, fz = (v if v - v == 0.0 else 0.0 for v in (fx, fy, fz))
-        self.data.ctrl[self._u] = (fx, fy, fz)
+        gx, gy, gz = self._gears
+        self.data.ctrl[self._u] = (fx / gx, fy / gy, fz / gz)  # a motor's force is gear × ctrl
+
+    def drive_forces(self) -> FloatArray:
+        """The x, y, z drive forces commanded now (3,) [N] (what the drives report)."""
+        forces: FloatArray = self.data.ctrl[self._u] * self._gear
+        return forces
 
     # --- state ----------------------------------------------------------------------------
     @property

@@ -40,17 +40,8 @@ from lagless.systems.space.fixtures import FixtureParams
 from lagless.systems.space.interceptor import DeviceMapping, InterceptingOperator, InterceptParams
 from lagless.systems.space.pod_state import ButterworthParams
 from lagless.systems.space.report import catching_result
-from lagless.systems.space.trial import (
-    ESTIMATORS,
-    Launch,
-    SpaceLinkParams,
-    TrialRecord,
-    TrialSetup,
-    check_delay,
-    run_trial,
-    setup_of,
-    trial_progress,
-)
+from lagless.systems.space.setup import ESTIMATORS, Launch, SpaceLinkParams, TrialSetup, check_delay, setup_of
+from lagless.systems.space.trial import TrialRecord, run_trial, trial_progress
 from lagless.systems.space.world import PodWorld, PodWorldParams, robot_home
 
 __all__ = ["CatchingConfig", "SpaceCatching", "draw_launch"]

@@ -46,17 +46,8 @@ from lagless.systems.space.report import (
     standard_metrics,
     trial_result,
 )
-from lagless.systems.space.trial import (
-    ESTIMATORS,
-    Launch,
-    SpaceLinkParams,
-    TrialRecord,
-    TrialSetup,
-    check_delay,
-    run_trial,
-    setup_of,
-    trial_progress,
-)
+from lagless.systems.space.setup import ESTIMATORS, Launch, SpaceLinkParams, TrialSetup, check_delay, setup_of
+from lagless.systems.space.trial import TrialRecord, run_trial, trial_progress
 from lagless.systems.space.world import PodWorldParams, robot_home
 
 __all__ = ["CASES", "ContactConfig", "SpaceContact"]

@@ -25,15 +25,8 @@ from lagless.clock import TICK
 from lagless.metrics import energy_generated, port_energy
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure
 from lagless.systems.space.propagation import CONTROL_STEP
-from lagless.systems.space.trial import (
-    ESTIMATORS,
-    UNITS,
-    TrialRecord,
-    TrialSetup,
-    make_estimator,
-    pod_params,
-    replay_predictions,
-)
+from lagless.systems.space.setup import ESTIMATORS, TrialSetup, make_estimator, pod_params
+from lagless.systems.space.trial import UNITS, TrialRecord, replay_predictions
 
 if TYPE_CHECKING:
     from lagless.systems.space.catching import CatchingConfig

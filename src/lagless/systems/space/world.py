@@ -6,7 +6,8 @@ stand-in for the PHANToM Premium 1.5A, carrying one end effector: the gecko grip
 face plate with a latch, for catching) or a foam pad (for pushing), Sec. III-C.4.
 :func:`build_pod_world` sets what :class:`PodWorldParams` gives and compiles it into a
 :class:`PodWorld`, a :class:`lagless.world.World` (the robot's accessors) with the pod, the
-robot's position servo, the disturbances and the gripper's latch on top.
+the disturbances and the gripper's latch on top. The robot's position servo runs on the
+robot site (:mod:`lagless.systems.space.servo`), from the encoders, like any drive's.
 
 What acts on the pod, each physics step (``PodWorld.step``):
 
@@ -64,7 +65,6 @@ __all__ = [
     "PodWorld",
     "PodWorldParams",
     "build_pod_world",
-    "cartesian_servo",
     "pod_forces",
     "robot_home",
 ]
@@ -287,13 +287,14 @@ def _wrap(angle: float) -> float:
 
 
 class PodWorld(World):
-    """The pod test-bed: the robot's :class:`World` accessors, plus the pod, the servo and the latch.
+    """The pod test-bed: the robot's :class:`World` accessors, plus the pod and the latch.
 
     Built by :func:`build_pod_world`. The robot's tool is the end effector: its position is
-    the centre of the effector's contact face. :meth:`step` runs the servo (every
-    ``control_period`` ticks, zero-order hold), applies the pod's disturbances, advances the
-    physics by one tick and judges new contacts. State is read after the step, forces and
-    contacts from its start, as for :class:`World`.
+    the centre of the effector's contact face; its drives take Cartesian forces
+    (:meth:`~lagless.world.World.apply_actuator_forces`, from the robot site's servo).
+    :meth:`step` applies the pod's disturbances, advances the physics by one tick and judges
+    new contacts. State is read after the step, forces and contacts from its start, as for
+    :class:`World`.
     """
 
     def __init__(self, model: mujoco.MjModel, params: PodWorldParams, rng: np.random.Generator) -> None:
@@ -319,11 +320,6 @@ class PodWorld(World):
         self._tool_quat = self.data.xquat[tool].copy()  # slide joints only: constant
         self._tool_rot = self.data.xmat[tool].reshape(3, 3).copy()
         self._pod_z = float(m.body_pos[pod, 2])
-        self._kp, self._ki, self._kd = params.gains
-        self._servo_gains = np.array([*self._kp, *self._ki, *self._kd, *self._gear], dtype=float)
-        self._limit = params.force_limit
-        self._period = params.control_period
-        self._dt_servo = params.control_period * self.timestep
         self._tilt = params.pod_mass * np.array((params.tilt_accel_x, params.tilt_accel_y))
         self._tilt_f = (float(self._tilt[0]), float(self._tilt[1]))
         self._phi = math.exp(-self.timestep / params.tether_time_constant)
@@ -338,24 +334,8 @@ class PodWorld(World):
         self._load_kernels()
 
     def _load_kernels(self) -> None:
-        """Call this world's kernels once on scratch copies (nothing of the world changes), so
-        they are compiled or loaded here, not on the first tick (nor in a forked process)."""
-        scratch = np.zeros(3)
-        cartesian_servo(
-            self._servo_gains,
-            self.home,
-            scratch,
-            scratch,
-            self._qpos.copy(),
-            self._qvel.copy(),
-            self._ctrl.copy(),
-            self._q.start,
-            self._v.start,
-            self._u.start,
-            np.zeros(3),
-            1.0,
-            1.0,
-        )
+        """Call this world's kernel once on scratch copies (nothing of the world changes), so
+        it is compiled or loaded here, not on the first tick (nor in a forked process)."""
         pod_forces(
             self._xfrc.copy(), self._pod, self._qpos, 0, 0.0, 0.0, 0.0, 0.0, np.zeros(2), 0.0, 0.0, 0.0
         )
@@ -368,10 +348,9 @@ class PodWorld(World):
 
         pod_pose: (x, y, yaw) of the pod, world frame [m, m, rad]; default: at rest, face-on
         to the effector, 0.1 m in front of it (:meth:`facing_pose`). pod_velocity: its
-        (vx, vy, wz) [m/s, m/s, rad/s], to launch it; default at rest. The servo's target is
-        home; its z integrator starts at the value that holds the robot's weight (as a robot
-        powers up holding its position), the others at zero. The tether force starts at a
-        draw from its stationary distribution.
+        (vx, vy, wz) [m/s, m/s, rad/s], to launch it; default at rest. The drives hold the
+        robot's weight (as a robot powers up holding its position). The tether force starts
+        at a draw from its stationary distribution.
         """
         super().reset()
         if not self._ready:
@@ -391,29 +370,10 @@ class PodWorld(World):
         self._impacts: list[Impact] = []
         self._touching = False
         self._apart = _SEPARATION_TICKS
-        self._tick = 0
-        self._target = self.home.copy()
-        self._target_vel = np.zeros(3)
-        hold = d.qfrc_bias[self._v] / self._gear  # the weight, as World.reset commands it
-        self._integral = np.divide(hold, self._ki, out=np.zeros(3), where=self._ki > 0.0)
         self._tether = np.zeros(2)  # the tether's force (fx, fy) [N]
         if self._kick > 0.0:
             self._tether = self.params.tether_force_std * self._rng.standard_normal(2)
         mujoco.mj_forward(m, d)
-
-    def set_target(self, position: npt.ArrayLike, velocity: npt.ArrayLike = (0.0, 0.0, 0.0)) -> None:
-        """The servo's target: the effector's position (3,) [m] and velocity (3,) [m/s], world frame.
-
-        A wrong shape raises :class:`ConfigError`; a non-finite entry keeps that axis's previous
-        target (a drive refuses an invalid command).
-        """
-        p = _three(position, "target position [m]")
-        v = _three(velocity, "target velocity [m/s]")
-        for held, new in ((self._target, p), (self._target_vel, v)):
-            if math.isfinite(sum(new.tolist())):  # the common case: take it whole
-                held[:] = new
-            else:
-                np.copyto(held, new, where=np.isfinite(new))
 
     def push(self, velocity: Sequence[float]) -> None:
         """Launch the pod: set its velocity (vx, vy, wz) [m/s, m/s, rad/s], world frame, at once.
@@ -433,11 +393,8 @@ class PodWorld(World):
         self._caught = False
 
     def step(self) -> None:
-        """One tick: the servo (on its period), the pod's forces, ``mj_step``, the latch."""
+        """One tick: the pod's forces, ``mj_step``, the latch."""
         d = self.data
-        if self._tick % self._period == 0:
-            self._servo()
-        self._tick += 1
         self._apply_pod_forces()
         self._pre_time = float(d.time)
         self._pre_qpos[:] = self._qpos
@@ -492,17 +449,6 @@ class PodWorld(World):
         yaw = p.effector_yaw + math.pi - _FACE_ANGLE[face] + yaw_error
         return PlanarPose(float(centre[0]), float(centre[1]), _wrap(yaw))
 
-    # --- the robot ------------------------------------------------------------------------
-    @property
-    def target(self) -> FloatArray:
-        """The servo's current position target (3,) [m] (a copy)."""
-        return self._target.copy()
-
-    def motor_commands(self) -> FloatArray:
-        """The servo's last command to the x, y, z motors (3,) [N], after the force limit."""
-        u: FloatArray = self.data.ctrl[self._u].copy()
-        return u
-
     # --- the catch ------------------------------------------------------------------------
     @property
     def caught(self) -> bool:
@@ -525,25 +471,6 @@ class PodWorld(World):
         return list(self._impacts)
 
     # --- internals ------------------------------------------------------------------------
-    def _servo(self) -> None:
-        """The Cartesian PID, per axis: kp e + ki ∫e dt + kd (v_target - v), clipped
-        (:func:`cartesian_servo`)."""
-        cartesian_servo(
-            self._servo_gains,
-            self.home,
-            self._target,
-            self._target_vel,
-            self._qpos,
-            self._qvel,
-            self._ctrl,
-            self._q.start,
-            self._v.start,
-            self._u.start,
-            self._integral,
-            self._dt_servo,
-            self._limit,
-        )
-
     def _apply_pod_forces(self) -> None:
         # Simplification: the floor's unevenness is the constant tilt alone, the tether a random
         # force at a fixed attachment point, the bearings' friction viscous (joint damping).
@@ -756,36 +683,6 @@ def _check_stable(name: str, stiffness: float, damping: float, effective_mass: f
             f"{name}_stiffness / {name}_damping too high for a {effective_mass:g} kg contact at a "
             f"{TICK:g} s step (at most {scale / TICK**2:.4g} N/m and {scale / TICK:.4g} N·s/m)"
         )
-
-
-@kernel
-def cartesian_servo(
-    gains: FloatArray,
-    home: FloatArray,
-    target: FloatArray,
-    target_velocity: FloatArray,
-    qpos: FloatArray,
-    qvel: FloatArray,
-    ctrl: FloatArray,
-    q0: int,
-    v0: int,
-    u0: int,
-    integral: FloatArray,
-    dt: float,
-    limit: float,
-) -> None:
-    """The remote robot's Cartesian PID on its three slide joints (qpos[q0:q0+3] from
-    ``home`` [m], qvel[v0:v0+3] [m/s]), per axis ``kp e + ki ∫e dt + kd (v_target - v)``
-    clipped to ``limit`` [N], written to ctrl[u0:u0+3] as motor commands (over each
-    actuator's gear); ``gains`` (12,) = kp (3), ki (3), kd (3), gear (3); ``integral`` (3,)
-    updated in place, with anti-windup: the integral term alone never exceeds the limit."""
-    for k in range(3):
-        kp, ki, kd, gear = gains[k], gains[3 + k], gains[6 + k], gains[9 + k]
-        e = target[k] - (home[k] + qpos[q0 + k])
-        bound = limit / ki if ki > 0.0 else 0.0
-        integral[k] = min(max(integral[k] + e * dt, -bound), bound)
-        force = kp * e + ki * integral[k] + kd * (target_velocity[k] - qvel[v0 + k])
-        ctrl[u0 + k] = min(max(force, -limit), limit) / gear
 
 
 @kernel
