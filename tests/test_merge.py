@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -17,7 +18,11 @@ from lagless.cli import main
 from lagless.config import apply_overrides
 from lagless.errors import ConfigError
 from lagless.live.merge import load_side, merge_sides
+from lagless.live.registry import get_servable, servable
+from lagless.report import write_mcap
 from lagless.results import RunResult
+from lagless.run import run_plan
+from lagless.scenarios import get_scenario, scenarios
 from lagless.systems.direct.scenario import DirectLocalHalf, DirectRemoteHalf, DirectScenario, direct_result
 
 
@@ -113,3 +118,66 @@ def test_folders_that_do_not_belong_together_are_refused_in_one_line(
     assert main(["merge", str(local), str(other), "--out", str(tmp_path / "m")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+# --- every servable scenario ---------------------------------------------------------------------
+
+SHORT = {
+    "direct": ["duration=0.5"],
+    "willaert_estimator": ["duration=2.5"],
+    "willaert_bilateral": ["duration=2.5"],
+    "xu_exploration": ["duration=1.0", "wave_comparison=false"],
+    "xu_wave": ["duration=1.0"],
+    "catching": ["duration=1.5"],
+    "contact": ["duration=1.5"],
+}
+
+
+def test_every_scenario_is_servable() -> None:
+    assert set(servable()) == set(scenarios()) == set(SHORT)
+
+
+@pytest.mark.parametrize("name", list(SHORT))
+def test_each_scenarios_merged_halves_give_its_simulated_joint_metrics(name: str, tmp_path: Path) -> None:
+    """A simulated run of the scenario's plan, its series split as its two halves record
+    them, each half written as a live side writes it: merged, they give the simulated run's
+    joint metrics."""
+    plan = get_servable(name)
+    built: dict[str, Any] = {}
+
+    def remote(config: Any, endpoint: Any, rngs: Any) -> Any:
+        built["remote"] = plan.build_remote(config, endpoint, rngs)
+        return built["remote"]
+
+    def local(config: Any, endpoint: Any, rngs: Any, live: bool) -> Any:
+        built["local"] = plan.build_local(config, endpoint, rngs, live)
+        return built["local"]
+
+    spied = dataclasses.replace(plan, build_remote=remote, build_local=local)
+    config = apply_overrides(get_scenario(name).default_config(), SHORT[name])
+    simulated = run_plan(spied, config, seed=1)
+    joint = plan.joint_metrics(config, dict(simulated.series))
+    assert joint  # every scenario has metrics that need both halves
+    folders = {}
+    for side in ("local", "remote"):
+        mine = set(built[side].layout)
+        other = set(built["remote" if side == "local" else "local"].layout)
+        # the derived series (added by the metrics) go with the local half
+        series = {
+            k: v for k, v in simulated.series.items() if k in mine or (side == "local" and k not in other)
+        }
+        half = plan.result(config, 1, simulated.time, series, {"sim_time_s": config.duration})
+        half.config = {**half.config, "live": {"side": side, "session": "default"}}
+        folders[side] = folder = tmp_path / side
+        folder.mkdir()
+        (folder / "metrics.json").write_text(half.to_json())  # as a side writes it, but no figures
+        write_mcap(half, folder / "run.mcap")
+    merged = merge_sides(folders["remote"], folders["local"])
+    for key, value in joint.items():
+        got = merged.metrics[key]
+        if isinstance(value, float):
+            assert got == pytest.approx(value, rel=1e-9, nan_ok=True), key
+        elif isinstance(value, dict):
+            assert got == pytest.approx(value, rel=1e-9), key
+        else:
+            assert got == value, key

@@ -290,6 +290,7 @@ class Plan:
         where the delay allows
     extra_metrics: (config, seed) → metrics of a simulated run beyond the halves' (another
         run's, for a comparison), or None
+    duration: config → the run's length [s] (default: the config's ``duration``)
     drive_messages: message types that drive a side of its own control without a position
         (a wave variable): the live safety layer takes each as a command to stay where the
         robot is, and passes it on to the side
@@ -309,6 +310,7 @@ class Plan:
     record: Rate = EVERY_TICK
     split: Callable[[Any], bool] = lambda config: False
     extra_metrics: Callable[[Any, int], dict[str, MetricValue]] | None = None
+    duration: Callable[[Any], float] = lambda config: float(config.duration)
     drive_messages: tuple[type[Message], ...] = ()
 
 
@@ -320,7 +322,7 @@ def run_plan(
     on_progress: ProgressFn | None = None,
     profile: bool = False,
 ) -> RunResult:
-    """A simulated run of ``plan`` with ``config`` for ``config.duration`` [s]: both halves
+    """A simulated run of ``plan`` with ``config`` for its duration [s]: both halves
     over a simulated link (:func:`run_sites`), every random draw from ``seed``; its metrics
     are the halves', the joint ones, the extra ones, the link's and the run's timing."""
     streams = plan.streams(seed)
@@ -331,7 +333,7 @@ def run_plan(
         local,
         remote,
         link,
-        config.duration,
+        plan.duration(config),
         record=plan.record,
         split=plan.split(config),
         on_progress=on_progress,

@@ -140,13 +140,12 @@ def run_loopback(
         local = LocalLoop(entry, config, local_ep, local_rngs)
         opened.append(local)
         paced = PacedLoop()
-        n = ticks_for(config.duration)
+        duration = entry.duration(config)
+        n = ticks_for(duration)
         local.schedule(paced.scheduler)
-        local_recorder = record_site(paced.scheduler, "local_recorder", local, config.duration, entry.record)
+        local_recorder = record_site(paced.scheduler, "local_recorder", local, duration, entry.record)
         remote.schedule(paced.scheduler)
-        remote_recorder = record_site(
-            paced.scheduler, "remote_recorder", remote, config.duration, entry.record
-        )
+        remote_recorder = record_site(paced.scheduler, "remote_recorder", remote, duration, entry.record)
         local_pipe.wait_for_peer(5.0)
         remote_pipe.wait_for_peer(5.0)
 

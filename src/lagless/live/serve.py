@@ -118,7 +118,8 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
     if options.out is not None:
         check_writable(options.out)
     inbound, rng, own_rngs = inbound_channel(entry, config, side, options.seed, options.impairments)
-    n = ticks_for(config.duration)
+    duration = entry.duration(config)
+    n = ticks_for(duration)
     with stop_on_signals() as stop:
         pipe = ZenohPipe(
             options.endpoint,
@@ -137,7 +138,7 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
                 loop = LocalLoop(entry, config, endpoint, own_rngs)
             paced = PacedLoop(REMOTE_SPIN_S if side == "remote" else HAPTIC_SPIN_S)
             loop.schedule(paced.scheduler)
-            recorder = record_site(paced.scheduler, f"{side}_recorder", loop, config.duration, entry.record)
+            recorder = record_site(paced.scheduler, f"{side}_recorder", loop, duration, entry.record)
             status = StatusLine(
                 side, endpoint, paced.meter, interval=options.status_interval, extra=loop.status
             )
@@ -167,7 +168,7 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
                 f"{name}: session open ({'authenticated' if session.loop_keys else 'NOT authenticated'}), "
                 f"network round trip {1e3 * hs.round_trip:.2f} ms, "
                 f"clock offset {1e3 * hs.clock_offset:.2f} ms; "
-                f"running {config.duration:g} s"
+                f"running {duration:g} s"
             )
             endpoint.pipe.start = session.start
             endpoint.open(session.loop_keys, side, max_age=freshness_limit(inbound))

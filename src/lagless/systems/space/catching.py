@@ -32,16 +32,19 @@ from lagless.config import as_dict, check, group, param
 from lagless.errors import ConfigError
 from lagless.operators import OperatorParams
 from lagless.results import RunResult
+from lagless.run import Plan, Streams
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import Hand
 from lagless.systems.space.display import DISPLAY_MODES, Display
 from lagless.systems.space.fiducial import FiducialParams
 from lagless.systems.space.fixtures import FixtureParams
+from lagless.systems.space.halves import HandFactory, StopRule
 from lagless.systems.space.interceptor import DeviceMapping, InterceptingOperator, InterceptParams
 from lagless.systems.space.pod_state import ButterworthParams
 from lagless.systems.space.report import catching_result
 from lagless.systems.space.setup import ESTIMATORS, Launch, SpaceLinkParams, TrialSetup, check_delay, setup_of
 from lagless.systems.space.trial import TrialRecord, run_trial, trial_progress
+from lagless.systems.space.trial_plan import trial_plan
 from lagless.systems.space.world import PodWorld, PodWorldParams, robot_home
 
 __all__ = ["CatchingConfig", "SpaceCatching", "draw_launch"]
@@ -168,7 +171,7 @@ def trial_duration(config: CatchingConfig, launch: Launch) -> float:
     return launch.time + config.travel / speed + config.delay + 2.0
 
 
-def _stopper(config: CatchingConfig, home: np.ndarray):  # type: ignore[no-untyped-def]
+def _stopper(config: CatchingConfig, home: np.ndarray) -> StopRule:
     """Ends a trial once it is decided: caught (plus after_catch), or the pod past the robot."""
     passed_y = float(home[1] - config.world.pod_width)
 
@@ -179,6 +182,45 @@ def _stopper(config: CatchingConfig, home: np.ndarray):  # type: ignore[no-untyp
         return world.pod_pose().y < passed_y
 
     return should_stop
+
+
+class _CatchingTrial:
+    """A catching trial, for the live plan (:func:`~lagless.systems.space.trial_plan.trial_plan`)."""
+
+    def launch(self, config: CatchingConfig, draw: np.random.Generator | None) -> Launch:
+        if draw is None:
+            raise ValueError("a catching launch is drawn: it needs its generator")
+        return draw_launch(config, robot_home(config.world), draw)
+
+    def launch_time(self, config: CatchingConfig) -> float:
+        return config.launch_time
+
+    def hand(self, config: CatchingConfig) -> HandFactory:
+        def make_hand(display: Display, mapping: DeviceMapping, r: np.random.Generator) -> Hand:
+            return InterceptingOperator(config.arm, display, config.intercept, mapping, rng=r)
+
+        return make_hand
+
+    def stop_rule(self, config: CatchingConfig) -> StopRule:
+        return _stopper(config, robot_home(config.world))
+
+    def longest(self, config: CatchingConfig) -> float:
+        """``duration``, or when 0 the slowest push's time limit."""
+        if config.duration > 0:
+            return config.duration
+        return config.launch_time + config.travel / config.speed_min + config.delay + 2.0
+
+    def contact_y(self, config: CatchingConfig) -> float:
+        return contact_line(config, robot_home(config.world))
+
+
+def _catching_streams(seed: int) -> Streams:
+    """The streams of the first attempt of the first trial, as :meth:`SpaceCatching.run`
+    draws them from ``seed``: the launch's, the world's and the tracker's on the remote
+    side, the operator's on the local side."""
+    draw_rng, trial_rng = np.random.default_rng(seed).spawn(2)
+    world_rng, link_rng, tracker_rng, operator_rng = trial_rng.spawn(4)
+    return Streams(link_rng, (draw_rng, world_rng, tracker_rng), (operator_rng,))
 
 
 class SpaceCatching:
@@ -192,6 +234,10 @@ class SpaceCatching:
     def default_config(self) -> CatchingConfig:
         return CatchingConfig()
 
+    def plan(self) -> Plan:
+        """One trial, served live (:mod:`lagless.systems.space.trial_plan`)."""
+        return trial_plan(self.name, _CatchingTrial(), _catching_streams)
+
     def run(
         self,
         config: CatchingConfig,
@@ -203,24 +249,21 @@ class SpaceCatching:
         rng = np.random.default_rng(seed)
         setup = config.setup()
         home = robot_home(config.world)
+        trial = _CatchingTrial()
         records: list[list[TrialRecord]] = []  # per trial, its attempts
-        for trial in range(config.trials):
+        for k in range(config.trials):
             attempts: list[TrialRecord] = []
             for _ in range(config.max_attempts):
                 draw_rng, trial_rng = rng.spawn(2)
                 launch = draw_launch(config, home, draw_rng)
-
-                def make_hand(display: Display, mapping: DeviceMapping, r: np.random.Generator) -> Hand:
-                    return InterceptingOperator(config.arm, display, config.intercept, mapping, rng=r)
-
                 record = run_trial(
                     setup,
                     launch,
-                    make_hand,
+                    trial.hand(config),
                     trial_duration(config, launch),
                     trial_rng,
                     should_stop=_stopper(config, home),
-                    on_progress=trial_progress(on_progress, trial, config.trials),
+                    on_progress=trial_progress(on_progress, k, config.trials),
                     profile=profile,
                 )
                 attempts.append(record)

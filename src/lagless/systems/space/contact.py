@@ -30,12 +30,14 @@ from lagless.config import as_dict, check, group, param
 from lagless.errors import ConfigError
 from lagless.operators import OperatorParams
 from lagless.results import MetricValue, RunResult
+from lagless.run import Plan, Streams
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import Hand
 from lagless.systems.space.cad import EFFECTOR_HALF
 from lagless.systems.space.display import DISPLAY_MODES, Display
 from lagless.systems.space.fiducial import FiducialParams
 from lagless.systems.space.fixtures import FixtureParams
+from lagless.systems.space.halves import HandFactory
 from lagless.systems.space.interceptor import DeviceMapping
 from lagless.systems.space.pod_state import ButterworthParams
 from lagless.systems.space.pusher import Reach, ScriptedHand
@@ -48,6 +50,7 @@ from lagless.systems.space.report import (
 )
 from lagless.systems.space.setup import ESTIMATORS, Launch, SpaceLinkParams, TrialSetup, check_delay, setup_of
 from lagless.systems.space.trial import TrialRecord, run_trial, trial_progress
+from lagless.systems.space.trial_plan import trial_plan
 from lagless.systems.space.world import PodWorldParams, robot_home
 
 __all__ = ["CASES", "ContactConfig", "SpaceContact"]
@@ -148,6 +151,51 @@ def contact_plan(config: ContactConfig, direction: np.ndarray, push_at: float) -
     return [Reach(push_at, config.push_time, goal), Reach(back_at, config.retract_time, (0.0, 0.0, 0.0))]
 
 
+def _reaches(config: ContactConfig) -> tuple[Launch, list[Reach]]:
+    """The trial's launch and the operator's reaches."""
+    launch, direction, push_at = _start(config, robot_home(config.world))
+    return launch, contact_plan(config, direction, push_at)
+
+
+class _ContactTrial:
+    """A contact trial, for the live plan (:func:`~lagless.systems.space.trial_plan.trial_plan`)."""
+
+    def launch(self, config: ContactConfig, draw: np.random.Generator | None) -> Launch:
+        return _reaches(config)[0]
+
+    def launch_time(self, config: ContactConfig) -> float:
+        return self.launch(config, None).time
+
+    def hand(self, config: ContactConfig) -> HandFactory:
+        reaches = _reaches(config)[1]
+
+        def make_hand(display: Display, mapping: DeviceMapping, r: np.random.Generator) -> Hand:
+            return ScriptedHand(config.arm, reaches)
+
+        return make_hand
+
+    def stop_rule(self, config: ContactConfig) -> None:
+        return None
+
+    def longest(self, config: ContactConfig) -> float:
+        """``duration``, or when 0 the plan's end plus 1 s."""
+        if config.duration > 0:
+            return config.duration
+        last = _reaches(config)[1][-1]
+        return last.start + last.duration + 1.0
+
+    def contact_y(self, config: ContactConfig) -> float:
+        return float("-inf")  # the free flight ends at the first contact
+
+
+def _contact_streams(seed: int) -> Streams:
+    """The streams of the first trial, as :meth:`SpaceContact.run` draws them from ``seed``:
+    the world's and the tracker's on the remote side, the operator's on the local side."""
+    (trial_rng,) = np.random.default_rng(seed).spawn(1)
+    world_rng, link_rng, tracker_rng, operator_rng = trial_rng.spawn(4)
+    return Streams(link_rng, (world_rng, tracker_rng), (operator_rng,))
+
+
 class SpaceContact:
     """Pushing the pod with the local contact model (Figs. 6-7)."""
 
@@ -156,6 +204,10 @@ class SpaceContact:
 
     def default_config(self) -> ContactConfig:
         return ContactConfig()
+
+    def plan(self) -> Plan:
+        """One trial, served live (:mod:`lagless.systems.space.trial_plan`)."""
+        return trial_plan(self.name, _ContactTrial(), _contact_streams)
 
     def run(
         self,
@@ -167,18 +219,11 @@ class SpaceContact:
     ) -> RunResult:
         rng = np.random.default_rng(seed)
         setup = config.setup()
-        home = robot_home(config.world)
-        launch, direction, push_at = _start(config, home)
-        reaches = contact_plan(config, direction, push_at)
-        end = reaches[-1].start + reaches[-1].duration + 1.0
-        duration = config.duration if config.duration > 0 else end
+        trial = _ContactTrial()
+        launch, make_hand, duration = trial.launch(config, None), trial.hand(config), trial.longest(config)
         records: list[TrialRecord] = []
-        for trial in range(config.trials):
-
-            def make_hand(display: Display, mapping: DeviceMapping, r: np.random.Generator) -> Hand:
-                return ScriptedHand(config.arm, reaches)
-
-            progress = trial_progress(on_progress, trial, config.trials)
+        for k in range(config.trials):
+            progress = trial_progress(on_progress, k, config.trials)
             records.append(
                 run_trial(
                     setup, launch, make_hand, duration, rng.spawn(1)[0], on_progress=progress, profile=profile
@@ -190,13 +235,16 @@ class SpaceContact:
             "case": config.case,
             "contacts": sum(len(r.impacts) for r in records),
             "switches_to_local": sum(r.switches for r in records),
-            "local_model_error_m": local_model_error(records, config.delay),
+            "local_model_error_m": local_model_error([(r.time, r.series) for r in records], config.delay),
             "prediction_rmse_m": rmse[config.estimator],
             **{f"prediction_rmse_m_{e}": rmse[e] for e in ESTIMATORS},
-            "model_active_share": model_share(records),
+            "model_active_share": model_share([r.series for r in records]),
             **standard_metrics(records, config.link.energy_tolerance),
         }
         what = f"{config.case}, trial 1, {config.delay:g} s"
-        result = trial_result(self.name, as_dict(config), seed, records[0], metrics, what, config.delay)
+        first = records[0]
+        result = trial_result(
+            self.name, as_dict(config), seed, first.time, first.series, metrics, what, config.delay
+        )
         result.timing = records[0].timing  # the first trial's (its component costs, if profiled)
         return result

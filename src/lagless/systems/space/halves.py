@@ -62,9 +62,16 @@ class PodRemoteHalf(HalfDefaults):
     (the tether) and of the tracker's noise; should_stop: ends the trial early (None: never)
     """
 
-    layout: ClassVar[dict[str, int]] = {"pod_true": 3, "robot_position": 3, "robot_force": 3}
-    """The recorded series (the pod's true pose, the robot's true position and the force on
-    it) and their widths."""
+    layout: ClassVar[dict[str, int]] = {
+        "pod_true": 3,
+        "robot_position": 3,
+        "robot_force": 3,
+        "contacts": 1,
+        "first_contact": 1,
+    }
+    """The recorded series and their widths: the pod's true pose, the robot's true position
+    and the force on it, the contacts begun so far, and the first one's verdict (0 none yet,
+    1 a catch, 2 a hit)."""
 
     def __init__(
         self,
@@ -118,7 +125,15 @@ class PodRemoteHalf(HalfDefaults):
     def row(self) -> list[float]:
         """This tick's values of :attr:`layout`."""
         world = self.world
-        return [*world.pod_pose(), *world.tool_position().tolist(), *world.tool_force_raw().tolist()]
+        impacts = world.impacts
+        first = (1.0 if impacts[0].caught else 2.0) if impacts else 0.0
+        return [
+            *world.pod_pose(),
+            *world.tool_position().tolist(),
+            *world.tool_force_raw().tolist(),
+            float(len(impacts)),
+            first,
+        ]
 
     def outcome(self) -> tuple[list[Impact], bool]:
         """The world's verdicts: every contact start, and whether the pod is caught."""
@@ -152,8 +167,10 @@ class PodLocalHalf(HalfDefaults):
         "hand_force": 3,
         "display_force": 3,
         "local_contact_force": 3,
+        "switches": 1,
     }
-    """The recorded series and their widths (NaN before the first prediction)."""
+    """The recorded series and their widths (NaN before the first prediction); ``switches``
+    counts the switches to the local model so far."""
 
     def __init__(
         self,
@@ -213,4 +230,5 @@ class PodLocalHalf(HalfDefaults):
             *self.hands.hand_force.tolist(),
             *feedback.force_out.tolist(),
             *feedback.contact_force.tolist(),
+            float(feedback.switch.switches),
         ]

@@ -23,7 +23,7 @@ import numpy as np
 
 from lagless.clock import TICK
 from lagless.metrics import energy_generated, port_energy
-from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure
+from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure, narrowed
 from lagless.systems.space.propagation import CONTROL_STEP
 from lagless.systems.space.setup import ESTIMATORS, TrialSetup, make_estimator, pod_params
 from lagless.systems.space.trial import UNITS, TrialRecord, replay_predictions
@@ -35,22 +35,47 @@ if TYPE_CHECKING:
 __all__ = [
     "aligned_prediction",
     "catching_result",
+    "converged_errors",
+    "free_flight_end",
     "local_model_error",
     "model_share",
+    "operator_metrics",
     "pooled_prediction_rmse",
     "prediction_errors",
+    "rmse_xy",
     "standard_metrics",
     "trial_result",
 ]
 
 
-def _free_flight_end(record: TrialRecord, contact_y: float) -> float:
-    """When the free flight ends [s]: the first contact, else the pod reaching the contact line."""
-    if record.impacts:
-        return record.impacts[0].time
-    y = record.series["pod_true"][:, 1]
-    past = np.flatnonzero(y <= contact_y)
-    return float(record.time[past[0]]) if past.size else float(record.time[-1])
+def free_flight_end(
+    time: np.ndarray, pod_true: np.ndarray, first_contact: float | None, contact_y: float
+) -> float:
+    """When the free flight ends [s]: the first contact (its time, or None without one),
+    else the pod reaching the contact line ``contact_y`` [m] (else the end of the samples)."""
+    if first_contact is not None:
+        return first_contact
+    past = np.flatnonzero(pod_true[:, 1] <= contact_y)
+    return float(time[past[0]]) if past.size else float(time[-1])
+
+
+def converged_errors(
+    time: np.ndarray,
+    pod_true: np.ndarray,
+    position: np.ndarray,
+    target: np.ndarray,
+    start: float,
+    end: float,
+) -> np.ndarray:
+    """The errors (n, 2) [m] of the predictions ``position`` (N, 2) [m] for the times
+    ``target`` (N,) [s] that lie in [start, end] [s], against the true pod at those times."""
+    keep = np.isfinite(target) & (target >= start) & (target <= end)
+    if not keep.any():
+        return np.zeros((0, 2))
+    true_x = np.interp(target[keep], time, pod_true[:, 0])
+    true_y = np.interp(target[keep], time, pod_true[:, 1])
+    errors: np.ndarray = position[keep] - np.column_stack((true_x, true_y))
+    return errors
 
 
 def prediction_errors(
@@ -64,38 +89,35 @@ def prediction_errors(
     """The converged predictions' errors (n, 2) [m] of one attempt (see the module docstring).
 
     position: predicted (x, y) (N, 2) [m]; target: the times they are for (N,) [s]."""
-    start = record.launch.time + delay + settle
-    end = min(_free_flight_end(record, contact_y), float(record.time[-1]))
-    keep = np.isfinite(target) & (target >= start) & (target <= end)
-    if not keep.any():
-        return np.zeros((0, 2))
-    truth = record.series["pod_true"]
-    true_x = np.interp(target[keep], record.time, truth[:, 0])
-    true_y = np.interp(target[keep], record.time, truth[:, 1])
-    errors: np.ndarray = position[keep] - np.column_stack((true_x, true_y))
-    return errors
+    time, truth = record.time, record.series["pod_true"]
+    first = record.impacts[0].time if record.impacts else None
+    end = min(free_flight_end(time, truth, first, contact_y), float(time[-1]))
+    return converged_errors(time, truth, position, target, record.launch.time + delay + settle, end)
 
 
-def _rmse(errors: list[np.ndarray]) -> dict[str, float] | None:
+def rmse_xy(errors: list[np.ndarray]) -> dict[str, float] | None:
     e = np.concatenate(errors) if errors else np.zeros((0, 2))
     if not e.size:
         return None
     return {"x": float(np.sqrt(np.mean(e[:, 0] ** 2))), "y": float(np.sqrt(np.mean(e[:, 1] ** 2)))}
 
 
-def local_model_error(records: list[TrialRecord], delay: float) -> dict[str, float] | None:
-    """Mean absolute error (x, y) [m] of the local model's pod (see the module docstring)."""
+def local_model_error(
+    trials: list[tuple[np.ndarray, dict[str, np.ndarray]]], delay: float
+) -> dict[str, float] | None:
+    """Mean absolute error (x, y) [m] of the local model's pod (see the module docstring),
+    over ``trials``: each its sample times [s] and series."""
     errors = []
-    for r in records:
-        active = r.series["local_active"] > 0.5
+    for time, series in trials:
+        active = series["local_active"] > 0.5
         if not active.any():
             continue
-        when = r.time[active] + delay / 2
-        inside = when <= r.time[-1]
-        truth = r.series["pod_true"]
-        shown = r.series["pod_shown"][active][inside]
+        when = time[active] + delay / 2
+        inside = when <= time[-1]
+        truth = series["pod_true"]
+        shown = series["pod_shown"][active][inside]
         when = when[inside]
-        true = np.column_stack((np.interp(when, r.time, truth[:, 0]), np.interp(when, r.time, truth[:, 1])))
+        true = np.column_stack((np.interp(when, time, truth[:, 0]), np.interp(when, time, truth[:, 1])))
         errors.append(shown - true)
     if not errors:
         return None
@@ -103,38 +125,44 @@ def local_model_error(records: list[TrialRecord], delay: float) -> dict[str, flo
     return {"x": float(e[:, 0].mean()), "y": float(e[:, 1].mean())}
 
 
-def aligned_prediction(record: TrialRecord) -> np.ndarray:
+def aligned_prediction(time: np.ndarray, series: dict[str, np.ndarray]) -> np.ndarray:
     """The prediction (N, 2) [m] drawn at the time it is for (Fig. 5's shift), NaN where
     none is for that time."""
-    target = record.series["prediction_time"]
-    position = record.series["pod_predicted"]
+    target = series["prediction_time"]
+    position = series["pod_predicted"]
     ok = np.isfinite(target)
-    out = np.full((len(record.time), 2), math.nan)
+    out = np.full((len(time), 2), math.nan)
     if ok.sum() < 2:
         return out
     order = np.argsort(target[ok], kind="stable")
     xp = target[ok][order]
-    inside = (record.time >= xp[0]) & (record.time <= xp[-1])
+    inside = (time >= xp[0]) & (time <= xp[-1])
     for k in range(2):
-        out[inside, k] = np.interp(record.time[inside], xp, position[ok][order][:, k])
+        out[inside, k] = np.interp(time[inside], xp, position[ok][order][:, k])
     return out
+
+
+def operator_metrics(trials: list[dict[str, np.ndarray]], tolerance: float) -> dict[str, MetricValue]:
+    """Stability at the operator's port over the trials' series: ``stable`` (no value
+    infinite, no displayed force NaN, and no trial's port generating more than ``tolerance``
+    [J]), the most energy generated [J] and the largest displayed force [N]."""
+    finite = all(all(np.isfinite(v[~np.isnan(v)]).all() for v in s.values()) for s in trials)
+    forces = [np.linalg.norm(s["display_force"], axis=1) for s in trials]
+    generated = max(
+        energy_generated(port_energy(s["hand_force"], s["device_velocity"], CONTROL_STEP)) for s in trials
+    )
+    return {
+        "stable": bool(finite and generated <= tolerance and all(np.isfinite(f).all() for f in forces)),
+        "energy_generated_J": generated,
+        "max_operator_force_N": float(max(f.max(initial=0.0) for f in forces)),
+    }
 
 
 def standard_metrics(records: list[TrialRecord], tolerance: float) -> dict[str, MetricValue]:
     """The standard metrics over every attempt (rates over the total simulated time)."""
     sim = sum(r.timing.sim_time_s for r in records)
     wall = sum(r.timing.wall_time_s for r in records)
-    finite = all(all(np.isfinite(v[~np.isnan(v)]).all() for v in r.series.values()) for r in records)
-    forces = [np.linalg.norm(r.series["display_force"], axis=1) for r in records]
-    generated = max(
-        energy_generated(port_energy(r.series["hand_force"], r.series["device_velocity"], CONTROL_STEP))
-        for r in records
-    )
-    out: dict[str, MetricValue] = {
-        "stable": bool(finite and generated <= tolerance and all(np.isfinite(f).all() for f in forces)),
-        "energy_generated_J": generated,
-        "max_operator_force_N": float(max(f.max(initial=0.0) for f in forces)),
-    }
+    out = operator_metrics([r.series for r in records], tolerance)
     for direction in ("forward", "backward"):
         stats = [getattr(r.link, direction).stats for r in records]
         packets = sum(s.sent_packets for s in stats)
@@ -147,15 +175,16 @@ def standard_metrics(records: list[TrialRecord], tolerance: float) -> dict[str, 
     return out
 
 
-def model_share(records: list[TrialRecord]) -> dict[str, float]:
-    """The share of samples with a prediction in which each model was in use."""
-    known = np.concatenate([np.isfinite(r.series["prediction_time"]) for r in records])
-    local = np.concatenate([r.series["local_active"] > 0.5 for r in records])
+def model_share(series: list[dict[str, np.ndarray]]) -> dict[str, float]:
+    """The share of samples with a prediction in which each model was in use, over the
+    trials' ``series``."""
+    known = np.concatenate([np.isfinite(s["prediction_time"]) for s in series])
+    local = np.concatenate([s["local_active"] > 0.5 for s in series])
     n = max(int(known.sum()), 1)
     return {"propagated": float((known & ~local).sum() / n), "local": float((known & local).sum() / n)}
 
 
-def _figures(record: TrialRecord, what: str) -> tuple[FigureSpec | XYFigure, ...]:
+def _figures(what: str) -> tuple[FigureSpec | XYFigure, ...]:
     return (
         FigureSpec(
             "prediction",
@@ -205,19 +234,24 @@ def trial_result(
     name: str,
     config_dict: dict[str, Any],
     seed: int,
-    record: TrialRecord,
+    time: np.ndarray,
+    recorded: dict[str, np.ndarray],
     metrics: dict[str, MetricValue],
     what: str,
     delay: float,
 ) -> RunResult:
-    """A :class:`RunResult` with ``record``'s series and figures and the given metrics.
+    """A :class:`RunResult` with a trial's series (sampled at ``time`` [s]; both halves', or
+    one half's: units, figures and topics are narrowed to the series present), its figures
+    and the given metrics.
 
-    Besides the trial's series: ``pod_aligned``, the propagated prediction drawn at the time
-    it is for (Fig. 5's shift), and ``pod_shown_aligned``, the shown pod (propagated or
-    local) drawn one forward delay (``delay / 2``) later, when the command of its time lands."""
-    series = dict(record.series)
-    series["pod_aligned"] = aligned_prediction(record)
-    series["pod_shown_aligned"] = _later(record.series["pod_shown"], delay / 2)
+    Besides the trial's series, where its halves' are there: ``pod_aligned``, the propagated
+    prediction drawn at the time it is for (Fig. 5's shift), and ``pod_shown_aligned``, the
+    shown pod (propagated or local) drawn one forward delay (``delay / 2``) later, when the
+    command of its time lands."""
+    series = dict(recorded)
+    if "pod_predicted" in series:
+        series["pod_aligned"] = aligned_prediction(time, recorded)
+        series["pod_shown_aligned"] = _later(recorded["pod_shown"], delay / 2)
     units = {**UNITS, "pod_aligned": "m", "pod_shown_aligned": "m"}
     topics = {
         "/pod": (
@@ -238,9 +272,8 @@ def trial_result(
             "local_contact_force",
         ),
     }
-    return RunResult(
-        name, config_dict, seed, record.time, series, units, metrics, _figures(record, what), topics
-    )
+    units, figures, topics = narrowed(series, units, _figures(what), topics)
+    return RunResult(name, config_dict, seed, time, series, units, metrics, figures, topics)
 
 
 def catching_result(
@@ -265,12 +298,13 @@ def catching_result(
         "trial_outcomes": ",".join(outcomes),
         "prediction_rmse_m": rmse[config.estimator],
         **{f"prediction_rmse_m_{e}": rmse[e] for e in ESTIMATORS},
-        "local_model_error_m": local_model_error(attempts, config.delay),
-        "model_active_share": model_share(attempts),
+        "local_model_error_m": local_model_error([(r.time, r.series) for r in attempts], config.delay),
+        "model_active_share": model_share([r.series for r in attempts]),
         **standard_metrics(attempts, config.link.energy_tolerance),
     }
     what = f"trial 1 ({outcomes[0]}), {config.mode} display, {config.delay:g} s"
-    return trial_result(name, config_dict, seed, trials[0][-1], metrics, what, config.delay)
+    first = trials[0][-1]
+    return trial_result(name, config_dict, seed, first.time, first.series, metrics, what, config.delay)
 
 
 class _Predicting(Protocol):
@@ -304,7 +338,7 @@ def pooled_prediction_rmse(
                 )
                 position, target = _on_grid(trace.sample_time, trace.position, trace.target_time, r.time)
             errors.append(prediction_errors(r, position, target, config.delay, config.settle, contact_y))
-        rmse[estimator] = _rmse(errors)
+        rmse[estimator] = rmse_xy(errors)
     return rmse
 
 

@@ -116,6 +116,9 @@ UNITS = {
     "display_force": "N",
     "local_contact_force": "N",
     "robot_force": "N",
+    "contacts": "-",
+    "first_contact": "-",
+    "switches": "-",
 }
 """The unit of each series of a trial."""
 
