@@ -278,6 +278,109 @@ def test_point_cloud_mmt_runs_live_and_estimates_like_the_simulated_run(tmp_path
         assert (folder / "run.mcap").stat().st_size > 0 and (folder / "properties.png").exists()
 
 
+PLANAR_DURATION = 6.0  # [s]: the touch on the camera's grazing side (-40°) and the move to +10°
+
+
+def _paced(*sides: dict[str, Any]) -> None:
+    """Skip when a side's loop did not keep time (more than 5 % of its ticks a whole tick
+    late): such a run says nothing about agreement."""
+    if any(m["missed_share"] > 0.05 for m in sides):
+        pytest.skip("the machine was too busy for a paced run (a side missed > 5 % of ticks)")
+
+
+def _sound(r: dict[str, Any], lo: dict[str, Any], duration: float) -> None:
+    """What every live run must show: every tick run, authenticated, nothing forged or
+    replayed, the robot held only until the first command, no watchdog timeout, no command
+    refused, and the drives within the safety layer's bound."""
+    for m in (r, lo):
+        assert m["ticks_run"] == round(duration * 1000)
+        assert m["authenticated"] is True
+        assert m["auth_forged"] == m["auth_replayed"] == m["auth_stale"] == m["auth_truncated"] == 0
+    assert r["watchdog_timeouts"] == 0 and r["rejected_commands"] == 0
+    assert r["max_drive_force_N"] <= 20.0 + 1e-9
+
+
+def _simulated(name: str, settings: list[str]) -> dict[str, Any]:
+    """The metrics of the simulated run of ``name``'s plan with ``settings``, seed 0."""
+    from lagless.run import run_plan
+    from lagless.scenarios import get_scenario
+
+    scenario = get_scenario(name)
+    config = apply_overrides(scenario.default_config(), settings)
+    return dict(run_plan(scenario.plan(), config, seed=0).metrics)  # type: ignore[attr-defined]
+
+
+@pytest.mark.usefixtures("zenoh_needed")
+def test_planar_mmt_runs_live_like_the_simulated_run(tmp_path: Path) -> None:
+    """``willaert_bilateral`` as two processes at its 1 s round trip: task commands go forward
+    through the safety layer, plane models come back, and the arm's task execution runs
+    inside the layer. Against the simulated run with the same seed: stable, the same first
+    information sources in contact, the contact time within 0.3 s and the merged tracking
+    error within 25 % (measured: 1-3 %; the model's normal error is looser, 15° live against
+    9° simulated, and is not compared).
+
+    Tolerances, and why: the safety layer holds the arm until the first task arrives (0.5 s)
+    and eases it in over the next 0.5 s, where the simulated run follows at once; the arm
+    therefore reaches the surface a little later, and its compliance (several mm/N) turns the
+    offset into a different measured path for the trajectory source."""
+    key = key_file(tmp_path / "psk.key", 11)
+    settings = [f"duration={PLANAR_DURATION}"]
+    common = ["--duration", str(PLANAR_DURATION), "--key-file", str(key), "--seed", "0"]
+    serve_to_end(tmp_path, common, "willaert_bilateral")
+    r, lo = metrics(tmp_path / "r"), metrics(tmp_path / "l")
+    sim = _simulated("willaert_bilateral", settings)
+    merged = merge_sides(tmp_path / "r", tmp_path / "l").metrics
+    keys = ("contact_time_s", "n_source_sequence", "normal_rms_error_deg")
+    print({k: (sim[k], r[k]) for k in keys}, (sim["tracking_rms_error_m"], merged["tracking_rms_error_m"]))
+    _paced(r, lo)
+    _sound(r, lo, PLANAR_DURATION)
+    assert lo["stable"] is True and sim["stable"] is True
+    # force first, then its history; a camera result landing a few ticks apart may add to
+    # the end of the sequence (seen: "force>history" simulated, "force>history>vision>history" live)
+    assert (
+        r["n_source_sequence"].split(">")[:2]
+        == sim["n_source_sequence"].split(">")[:2]
+        == ["force", "history"]
+    )
+    assert abs(r["contact_time_s"] - sim["contact_time_s"]) <= 0.3
+    assert within(merged["tracking_rms_error_m"], sim["tracking_rms_error_m"], 0.25)
+    assert r["holding_time_s"] <= 0.6
+
+
+SPACE_CASE = "push"  # the contact scenario's push from rest: the local model takes over on contact
+
+
+@pytest.mark.usefixtures("zenoh_needed")
+def test_space_mmt_runs_live_like_the_simulated_run(tmp_path: Path) -> None:
+    """``contact`` (the push) as two processes at its 0.5 s round trip: the fiducial poses
+    and robot states come back, the local side estimates, propagates and switches to the
+    local contact model, and the robot's position servo runs inside the safety layer.
+    Against the simulated trial with the same seed: the same contacts and switches, the
+    largest operator force within 10 % and the merged local model error within 25 %.
+
+    Tolerances, and why: the live forward path is a tick longer, and the safety layer holds
+    the robot for the first 0.25 s (the first command's path) and eases it in, so the robot
+    meets the pod a few milliseconds apart; the pod's path after the push moves with it."""
+    key = key_file(tmp_path / "psk.key", 13)
+    settings = [f"case={SPACE_CASE}"]
+    common = ["--key-file", str(key), "--seed", "0", "--set", settings[0]]
+    serve_to_end(tmp_path, common, "contact")
+    r, lo = metrics(tmp_path / "r"), metrics(tmp_path / "l")
+    sim = _simulated("contact", settings)
+    merged = merge_sides(tmp_path / "r", tmp_path / "l").metrics
+    keys = ("contacts", "outcome", "switches_to_local", "max_operator_force_N")
+    print({k: (sim[k], lo.get(k, r.get(k))) for k in keys})
+    print(sim["local_model_error_m"], merged["local_model_error_m"])
+    _paced(r, lo)
+    _sound(r, lo, lo["sim_time_s"])
+    assert lo["stable"] is True and sim["stable"] is True
+    assert r["contacts"] == sim["contacts"] and r["outcome"] == sim["outcome"]
+    assert lo["switches_to_local"] == sim["switches_to_local"] >= 1
+    assert within(lo["max_operator_force_N"], sim["max_operator_force_N"], 0.10)
+    for axis in ("x", "y"):
+        assert within(merged["local_model_error_m"][axis], sim["local_model_error_m"][axis], 0.25)
+
+
 # -- mismatches end both sides ---------------------------------------------------------------------
 
 
