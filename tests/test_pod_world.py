@@ -12,6 +12,7 @@ import pytest
 
 from lagless.errors import ConfigError
 from lagless.sensors import IdealEncoders
+from lagless.systems.space.cad import CadMismatch, declared_shape, declared_world, robot_home
 from lagless.systems.space.servo import PodServo
 from lagless.systems.space.world import PAPER_TILT_ACCEL, PodWorld, PodWorldParams, build_pod_world
 
@@ -461,3 +462,17 @@ def test_the_declared_cad_is_the_built_world_by_default(effector: str, width: fl
     law = declared_contact(params)
     stiffness = params.gripper_stiffness if effector == "gripper" else params.pad_stiffness
     assert law.stiffness * FACE_POINTS == pytest.approx(stiffness, rel=1e-12)
+    assert np.array_equal(world.home, robot_home())  # the declared home is the built one
+
+
+def test_a_cad_mismatch_changes_the_operator_sides_description_only() -> None:
+    """The declared test-bed differs from the world by the mismatch's factors, and only where
+    asked; with no mismatch it is the world's parameters exactly."""
+    world = PodWorldParams()
+    assert declared_world(world, CadMismatch()) == world
+    declared = declared_world(world, CadMismatch(pod_mass=2.0, stiffness=0.5, pod_size=1.1))
+    assert declared.pod_mass == 2.0 * world.pod_mass and declared.pod_inertia == world.pod_inertia
+    assert declared.gripper_stiffness == 0.5 * world.gripper_stiffness
+    assert declared.pod_width == pytest.approx(1.1 * world.pod_width)
+    assert declared_shape(declared).pod_half[0] == pytest.approx(1.1 * world.pod_length / 2)
+    assert (declared.force_limit, declared.kp_x) == (world.force_limit, world.kp_x)  # the robot's own

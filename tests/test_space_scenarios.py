@@ -8,13 +8,16 @@ import numpy as np
 import pytest
 
 from lagless.config import apply_overrides
+from lagless.link import SimulatedLink
 from lagless.scenarios import get_scenario
+from lagless.systems.space.cad import FACE_POINTS, robot_home
 from lagless.systems.space.catching import SpaceCatching, draw_launch
+from lagless.systems.space.halves import PodLocalHalf, PodRemoteHalf
 from lagless.systems.space.interceptor import InterceptingOperator
+from lagless.systems.space.pusher import ScriptedHand
 from lagless.systems.space.report import prediction_errors
-from lagless.systems.space.setup import make_estimator, pod_params
+from lagless.systems.space.setup import Launch, make_estimator, pod_params
 from lagless.systems.space.trial import replay_predictions, run_trial
-from lagless.systems.space.world import robot_home
 
 
 def _catching(*overrides: str, seed: int = 1):
@@ -41,7 +44,7 @@ def test_the_on_line_prediction_equals_its_replay_and_is_near_the_truth() -> Non
     are within a few centimetres of the true pod (the paper: 0.9-1.6 cm RMSE at 1 s)."""
     scenario = SpaceCatching()
     config = apply_overrides(scenario.default_config(), ["delay=1", "trials=1"])
-    home = robot_home(config.world)
+    home = robot_home()
     rng = np.random.default_rng(5)
     draw, trial = rng.spawn(2)
     launch = draw_launch(config, home, draw)
@@ -94,3 +97,22 @@ def test_contact_pushes_the_pod_with_bounded_finite_forces(pushed) -> None:
     error = result.metrics["local_model_error_m"]
     assert error is not None and max(error.values()) < 0.05
     assert result.metrics["stable"]
+
+
+def test_a_cad_mismatch_reaches_the_operator_side_and_not_the_test_bed() -> None:
+    """The local half builds its pod model and local contact model from the declared test-bed
+    (the CAD, with the mismatch asked for); the remote half's world stays the true one."""
+    config = apply_overrides(
+        get_scenario("contact").default_config(), ["cad.pod_mass=2", "cad.stiffness=0.5"]
+    )
+    setup = config.setup()
+    link = SimulatedLink.symmetric(setup.delay, np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    launch = Launch((0.0, 0.4, 0.0), (0.0, 0.0, 0.0), 0.5)
+    remote = PodRemoteHalf(setup, launch, link.remote, rng, rng)
+    local = PodLocalHalf(setup, link.local, lambda display, mapping, r: ScriptedHand(config.arm, []), rng)
+    world = config.world
+    assert local.feedback.pod.mass == 2.0 * world.pod_mass
+    assert local.feedback.local.law.stiffness * FACE_POINTS == pytest.approx(0.5 * world.pad_stiffness)
+    model = remote.world.model
+    assert float(model.body("pod").mass[0]) == pytest.approx(world.pod_mass)

@@ -14,10 +14,10 @@ from lagless.config import apply_overrides
 from lagless.link import SimulatedLink
 from lagless.link.stats import ChannelStats
 from lagless.split_run import SplitRunError, run_split, split_window
+from lagless.systems.space.cad import robot_home
 from lagless.systems.space.catching import SpaceCatching, _stopper, draw_launch
 from lagless.systems.space.interceptor import InterceptingOperator
 from lagless.systems.space.trial import OPERATOR_SITE, ROBOT_SITE, run_trial
-from lagless.systems.space.world import robot_home
 
 pytestmark = pytest.mark.skipif(
     "fork" not in multiprocessing.get_all_start_methods(), reason="split runs need fork"
@@ -27,7 +27,7 @@ pytestmark = pytest.mark.skipif(
 def _trial(split: bool, *overrides: str, seed: int = 0, length: float = 4.0, stop: bool = True):
     scenario = SpaceCatching()
     config = apply_overrides(scenario.default_config(), ["delay=1", f"link.split_sites={split}", *overrides])
-    home = robot_home(config.world)
+    home = robot_home()
     draw, trial = np.random.default_rng(seed).spawn(2)
     launch = draw_launch(config, home, draw)
 

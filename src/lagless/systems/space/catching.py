@@ -35,6 +35,7 @@ from lagless.results import RunResult
 from lagless.run import Plan, Streams
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import Hand
+from lagless.systems.space.cad import CadMismatch, robot_home
 from lagless.systems.space.display import DISPLAY_MODES, Display
 from lagless.systems.space.fiducial import FiducialParams
 from lagless.systems.space.fixtures import FixtureParams
@@ -45,7 +46,7 @@ from lagless.systems.space.report import catching_result
 from lagless.systems.space.setup import ESTIMATORS, Launch, SpaceLinkParams, TrialSetup, check_delay, setup_of
 from lagless.systems.space.trial import TrialRecord, run_trial, trial_progress
 from lagless.systems.space.trial_plan import trial_plan
-from lagless.systems.space.world import PodWorld, PodWorldParams, robot_home
+from lagless.systems.space.world import PodWorld, PodWorldParams
 
 __all__ = ["CatchingConfig", "SpaceCatching", "draw_launch"]
 
@@ -108,6 +109,7 @@ class CatchingConfig:
     intercept: InterceptParams = group(InterceptParams)
     arm: OperatorParams = group(OperatorParams)
     fixtures: FixtureParams = group(FixtureParams)
+    cad: CadMismatch = group(CadMismatch)
 
     def __post_init__(self) -> None:
         check(self)
@@ -190,7 +192,7 @@ class _CatchingTrial:
     def launch(self, config: CatchingConfig, draw: np.random.Generator | None) -> Launch:
         if draw is None:
             raise ValueError("a catching launch is drawn: it needs its generator")
-        return draw_launch(config, robot_home(config.world), draw)
+        return draw_launch(config, robot_home(), draw)
 
     def launch_time(self, config: CatchingConfig) -> float:
         return config.launch_time
@@ -202,7 +204,7 @@ class _CatchingTrial:
         return make_hand
 
     def stop_rule(self, config: CatchingConfig) -> StopRule:
-        return _stopper(config, robot_home(config.world))
+        return _stopper(config, robot_home())
 
     def longest(self, config: CatchingConfig) -> float:
         """``duration``, or when 0 the slowest push's time limit."""
@@ -211,7 +213,7 @@ class _CatchingTrial:
         return config.launch_time + config.travel / config.speed_min + config.delay + 2.0
 
     def contact_y(self, config: CatchingConfig) -> float:
-        return contact_line(config, robot_home(config.world))
+        return contact_line(config, robot_home())
 
 
 def _catching_streams(seed: int) -> Streams:
@@ -248,7 +250,7 @@ class SpaceCatching:
     ) -> RunResult:
         rng = np.random.default_rng(seed)
         setup = config.setup()
-        home = robot_home(config.world)
+        home = robot_home()
         trial = _CatchingTrial()
         records: list[list[TrialRecord]] = []  # per trial, its attempts
         for k in range(config.trials):

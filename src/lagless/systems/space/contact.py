@@ -33,7 +33,7 @@ from lagless.results import MetricValue, RunResult
 from lagless.run import Plan, Streams
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import Hand
-from lagless.systems.space.cad import EFFECTOR_HALF
+from lagless.systems.space.cad import EFFECTOR_HALF, CadMismatch, robot_home
 from lagless.systems.space.display import DISPLAY_MODES, Display
 from lagless.systems.space.fiducial import FiducialParams
 from lagless.systems.space.fixtures import FixtureParams
@@ -51,7 +51,7 @@ from lagless.systems.space.report import (
 from lagless.systems.space.setup import ESTIMATORS, Launch, SpaceLinkParams, TrialSetup, check_delay, setup_of
 from lagless.systems.space.trial import TrialRecord, run_trial, trial_progress
 from lagless.systems.space.trial_plan import trial_plan
-from lagless.systems.space.world import PodWorldParams, robot_home
+from lagless.systems.space.world import PodWorldParams
 
 __all__ = ["CASES", "ContactConfig", "SpaceContact"]
 
@@ -97,6 +97,7 @@ class ContactConfig:
     butterworth: ButterworthParams = group(ButterworthParams)
     arm: OperatorParams = group(OperatorParams)
     fixtures: FixtureParams = group(FixtureParams)
+    cad: CadMismatch = group(CadMismatch)
 
     def __post_init__(self) -> None:
         check(self)
@@ -153,7 +154,7 @@ def contact_plan(config: ContactConfig, direction: np.ndarray, push_at: float) -
 
 def _reaches(config: ContactConfig) -> tuple[Launch, list[Reach]]:
     """The trial's launch and the operator's reaches."""
-    launch, direction, push_at = _start(config, robot_home(config.world))
+    launch, direction, push_at = _start(config, robot_home())
     return launch, contact_plan(config, direction, push_at)
 
 

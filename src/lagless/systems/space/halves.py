@@ -29,7 +29,7 @@ from lagless.operators import HapticDevice, device_preset
 from lagless.run import HalfDefaults, schedule_robot_site
 from lagless.scenarios.loop import Hand, OperatorLoop
 from lagless.sensors import ForceSensor, IdealEncoders
-from lagless.systems.space.cad import declared_contact, declared_shape
+from lagless.systems.space.cad import declared_contact, declared_shape, robot_home
 from lagless.systems.space.display import Display
 from lagless.systems.space.fiducial import FiducialTracker
 from lagless.systems.space.fixtures import catching_fixtures
@@ -42,7 +42,7 @@ from lagless.systems.space.remote import PodRemoteSide
 from lagless.systems.space.servo import PodServo, nominal_impedance
 from lagless.systems.space.setup import Launch, TrialSetup, make_estimator, pod_params
 from lagless.systems.space.switching import ActiveModel, ModelSwitch
-from lagless.systems.space.world import Impact, PodWorld, build_pod_world, robot_home
+from lagless.systems.space.world import Impact, PodWorld, build_pod_world
 
 __all__ = ["HandFactory", "PodLocalHalf", "PodRemoteHalf", "StopRule"]
 
@@ -150,9 +150,9 @@ class PodLocalHalf(HalfDefaults):
     setup: the trial's setup; endpoint: the local side's end of the link; make_hand: the
     simulated operator; operator_rng: its generator
 
-    The robot's home, which the device maps around, is the declared one
-    (:func:`~lagless.systems.space.world.robot_home`), as is the local contact model
-    (:mod:`lagless.systems.space.cad`).
+    Everything it knows of the test-bed is declared (:mod:`lagless.systems.space.cad`): the
+    robot's home, which the device maps around, the pod's model and the local contact
+    model, from the setup's world parameters with its CAD mismatch applied.
     """
 
     layout: ClassVar[dict[str, int]] = {
@@ -180,8 +180,9 @@ class PodLocalHalf(HalfDefaults):
         operator_rng: np.random.Generator,
     ) -> None:
         lp = setup.link
-        home = robot_home(setup.world)
-        pod = pod_params(setup.world)
+        home = robot_home()
+        declared = setup.declared  # the test-bed as this side knows it
+        pod = pod_params(declared)
         robot = VirtualRobot()
         robot = VirtualRobot(base=tuple((home - robot.position).tolist()))  # its home is the robot's
         self.device = device = HapticDevice(device_preset(lp.device))
@@ -192,12 +193,12 @@ class PodLocalHalf(HalfDefaults):
             make_estimator(setup.estimator, setup),
             propagator,
             robot,
-            LocalContactModel(pod, declared_contact(setup.world), declared_shape(setup.world)),
+            LocalContactModel(pod, declared_contact(declared), declared_shape(declared)),
             ModelSwitch(setup.delay),
             Display(setup.mode),
             home,
             lp.scale,
-            setup.world.effector_yaw,
+            declared.effector_yaw,
             pod,
             fixtures=catching_fixtures(setup.fixtures),
             local_model=setup.local_model,

@@ -30,7 +30,6 @@ from lagless.systems.space.trial import UNITS, TrialRecord, replay_predictions
 
 if TYPE_CHECKING:
     from lagless.systems.space.catching import CatchingConfig
-    from lagless.systems.space.world import PodWorldParams
 
 __all__ = [
     "aligned_prediction",
@@ -280,10 +279,10 @@ def catching_result(
     name: str, config_dict: dict[str, Any], seed: int, config: CatchingConfig, trials: list[list[TrialRecord]]
 ) -> RunResult:
     """The catching run's result: Table I's counts, the RMSEs, the first trial's series."""
+    from lagless.systems.space.cad import robot_home
     from lagless.systems.space.catching import attempt_outcome, contact_line
-    from lagless.systems.space.world import robot_home
 
-    home = robot_home(config.world)
+    home = robot_home()
     contact_y = contact_line(config, home)
     attempts = [r for trial in trials for r in trial]
     last = [attempt_outcome(t[-1]) for t in trials]
@@ -316,16 +315,15 @@ class _Predicting(Protocol):
     def settle(self) -> float: ...
     @property
     def estimator(self) -> str: ...
-    @property
-    def world(self) -> PodWorldParams: ...
 
 
 def pooled_prediction_rmse(
     records: list[TrialRecord], config: _Predicting, setup: TrialSetup, contact_y: float
 ) -> dict[str, dict[str, float] | None]:
     """``prediction_rmse_m`` (x, y) of each estimator, pooled over ``records`` (see the module
-    docstring): the on-line one as recorded, the others replayed on the same poses."""
-    pod = pod_params(config.world)
+    docstring): the on-line one as recorded, the others replayed on the same poses, with the
+    pod model the operator's side has (the declared one)."""
+    pod = pod_params(setup.declared)
     rmse: dict[str, dict[str, float] | None] = {}
     for estimator in ESTIMATORS:
         errors = []

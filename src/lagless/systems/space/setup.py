@@ -10,6 +10,7 @@ from typing import NamedTuple, Protocol
 from lagless.config import check, param
 from lagless.errors import ConfigError
 from lagless.operators import DEVICE_PRESETS, OperatorParams
+from lagless.systems.space.cad import CadMismatch, declared_world
 from lagless.systems.space.fiducial import FiducialParams
 from lagless.systems.space.fixtures import FixtureParams
 from lagless.systems.space.pod import PodParams
@@ -88,7 +89,8 @@ class TrialSetup:
     """Everything one trial is built from (the scenarios' configs fill it in).
 
     delay: round-trip delay [s]; mode: display mode; estimator: the on-line estimator
-    (:data:`ESTIMATORS`); local_model: switch to the local contact model on contact
+    (:data:`ESTIMATORS`); local_model: switch to the local contact model on contact; cad: how
+    the operator side's description of the test-bed differs from ``world`` (none by default)
     """
 
     delay: float
@@ -102,9 +104,15 @@ class TrialSetup:
     ukf: PodUKFParams | None = None  # None: tuned to the tracker (PodUKFParams.for_tracker)
     fixtures: FixtureParams = field(default_factory=FixtureParams)
     arm: OperatorParams = field(default_factory=OperatorParams)
+    cad: CadMismatch = field(default_factory=CadMismatch)
 
     def __post_init__(self) -> None:
         check_delay(self.delay)
+
+    @property
+    def declared(self) -> PodWorldParams:
+        """The test-bed as the operator's side knows it (:func:`~.cad.declared_world`)."""
+        return declared_world(self.world, self.cad)
 
 
 class SpaceConfig(Protocol):
@@ -130,6 +138,8 @@ class SpaceConfig(Protocol):
     def fixtures(self) -> FixtureParams: ...
     @property
     def arm(self) -> OperatorParams: ...
+    @property
+    def cad(self) -> CadMismatch: ...
 
 
 def setup_of(config: SpaceConfig) -> TrialSetup:
@@ -146,6 +156,7 @@ def setup_of(config: SpaceConfig) -> TrialSetup:
         None,
         config.fixtures,
         config.arm,
+        config.cad,
     )
 
 

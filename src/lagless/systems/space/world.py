@@ -66,7 +66,6 @@ __all__ = [
     "PodWorldParams",
     "build_pod_world",
     "pod_forces",
-    "robot_home",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -666,14 +665,6 @@ def build_pod_world(
     geom.solimp = list(solimp)
     geom.friction = [mu, 0.005, 0.0001]
     return PodWorld(spec.compile(), params, rng)
-
-
-def robot_home(params: PodWorldParams) -> FloatArray:
-    """The robot's home position (3,) [m], world frame, in the world built from ``params``:
-    the centre of the effector's face with the slides at zero (the scenarios map the
-    operator's device around it)."""
-    home: FloatArray = build_pod_world(params).home.copy()
-    return home
 
 
 def _check_stable(name: str, stiffness: float, damping: float, effective_mass: float) -> None:
