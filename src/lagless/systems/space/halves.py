@@ -38,11 +38,12 @@ from lagless.systems.space.local_contact import LocalContactModel
 from lagless.systems.space.phantom.robot import VirtualRobot
 from lagless.systems.space.pod_feedback import PodFeedback
 from lagless.systems.space.propagation import PaperLoopPropagator, PodPropagator
+from lagless.systems.space.referee import Impact
 from lagless.systems.space.remote import PodRemoteSide
 from lagless.systems.space.servo import PodServo, nominal_impedance
 from lagless.systems.space.setup import Launch, TrialSetup, make_estimator, pod_params
 from lagless.systems.space.switching import ActiveModel, ModelSwitch
-from lagless.systems.space.world import Impact, PodWorld, build_pod_world
+from lagless.systems.space.world import PodWorld, build_pod_world
 
 __all__ = ["HandFactory", "PodLocalHalf", "PodRemoteHalf", "StopRule"]
 

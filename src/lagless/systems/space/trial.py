@@ -38,8 +38,8 @@ from lagless.systems.space.halves import HandFactory, PodLocalHalf, PodRemoteHal
 from lagless.systems.space.pod import PodParams
 from lagless.systems.space.pod_state import PodStateEstimator, model_state
 from lagless.systems.space.propagation import CONTROL_STEP, PodMeasurement, PodPropagator
+from lagless.systems.space.referee import Impact
 from lagless.systems.space.setup import Launch, TrialSetup
-from lagless.systems.space.world import Impact
 
 __all__ = [
     "OPERATOR_SITE",

@@ -24,16 +24,10 @@ What acts on the pod, each physics step (``PodWorld.step``):
 * the end effector's contact (soft, stiffness and damping in SI via
   :func:`lagless.systems.direct.world.contact_solref`) and, once latched, the gripper's weld.
 
-The gripper's catch (Sec. III-C.4, IV-A): when a new contact of the pod's hull with the
-gripper plate begins, the relative normal speed of the pod's contact point towards the plate
-and the angle between the pod's catching face and the plate are taken from the state at the
-start of that step (just before the contact force acts). If the speed is within
-``[catch_speed_min, catch_speed_max]``, the angle within ``±catch_angle`` and the gripper's
-centre within ``±catch_offset`` of the pod face's centre along the face (a gripper off the
-face's middle lands partly beside it: an improper contact, Sec. IV-A), the latch engages: a
-MuJoCo weld equality, activated at runtime with the relative pose at that instant, holds
-the pod to the gripper. Otherwise the contact is a hit, and the pod bounces off with the
-restitution of the contact's stiffness and damping.
+The gripper's catch (Sec. III-C.4, IV-A) is judged by the test-bed's referee
+(:class:`lagless.systems.space.referee.CatchReferee`) after every step; a catch closes the
+latch (:meth:`PodWorld.engage_latch`), a MuJoCo weld equality activated at runtime with the
+relative pose at that instant.
 """
 
 from __future__ import annotations
@@ -52,6 +46,7 @@ from lagless.clock import TICK
 from lagless.config import check, param
 from lagless.errors import ConfigError
 from lagless.jit import kernel
+from lagless.systems.space.referee import FACE_ANGLE, CatchReferee, Impact, wrap_angle
 from lagless.world.contact import CONTACT_IMPEDANCE, contact_solref
 from lagless.world.world import World
 
@@ -59,7 +54,6 @@ __all__ = [
     "CATCH_FACES",
     "EFFECTORS",
     "PAPER_TILT_ACCEL",
-    "Impact",
     "PlanarPose",
     "PlanarVelocity",
     "PodWorld",
@@ -82,11 +76,9 @@ the pod accelerate by ``-a``; the sign convention of the paper's model is ambigu
 
 EFFECTORS = ("gripper", "pad")
 CATCH_FACES = ("any", "+x", "+y", "-x", "-y")
-_FACE_ANGLE = {"+x": 0.0, "+y": math.pi / 2, "-x": math.pi, "-y": -math.pi / 2}  # outward normal, pod frame
 _POD_HALF_HEIGHT = 0.05  # half the hull's height [m] (set in the scene file)
 _DEFAULT_HALF_SIDE = 0.055  # half the hull's side in the scene file [m]
 _FACE_POINTS = 4  # contact points of a face-on contact: the effector face's corners
-_SEPARATION_TICKS = 10  # a contact ends after this many ticks without touching (10 ms)
 _GEOM_OF = {"gripper": "gripper_plate", "pad": "pad"}
 _VISUAL_OF = {"gripper": ("truss",), "pad": ()}
 
@@ -105,24 +97,6 @@ class PlanarVelocity(NamedTuple):
     vx: float
     vy: float
     wz: float
-
-
-class Impact(NamedTuple):
-    """The start of one end-effector contact with the pod, as the gripper's latch judged it.
-
-    time: simulated time of the step in which the contact began [s]; normal_speed: the speed
-    of the pod's contact point towards the effector face, along its normal, relative to the
-    effector, just before the contact [m/s]; angle_error: the angle between the pod's catching
-    face (the nearest one when any face catches) and the effector face, from face-on [rad];
-    caught: whether the latch engaged (always False for the pad); offset: the pod's centre
-    from the effector face's centre, along the face (to the normal's left) [m].
-    """
-
-    time: float
-    normal_speed: float
-    angle_error: float
-    caught: bool
-    offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -280,11 +254,6 @@ def _three(v: npt.ArrayLike, what: str, n: int = 3) -> FloatArray:
     return a
 
 
-def _wrap(angle: float) -> float:
-    """``angle`` wrapped to [-π, π) [rad]."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 class PodWorld(World):
     """The pod test-bed: the robot's :class:`World` accessors, plus the pod and the latch.
 
@@ -328,6 +297,8 @@ class PodWorld(World):
         self._pre_time = 0.0
         self._pre_qpos = np.zeros(m.nq)
         self._pre_qvel = np.zeros(m.nv)
+        self.referee = CatchReferee(params, self._latch >= 0)
+        """Judges the pod's contacts with the effector, after every step."""
         self._ready = True
         self.reset()
         self._load_kernels()
@@ -363,12 +334,7 @@ class PodWorld(World):
         d.qvel[self._pv] = vel
         if self._latch >= 0:
             d.eq_active[self._latch] = 0
-        self._caught = False
-        self._catch_time: float | None = None
-        self._hits = 0
-        self._impacts: list[Impact] = []
-        self._touching = False
-        self._apart = _SEPARATION_TICKS
+        self.referee.reset()
         self._tether = np.zeros(2)  # the tether's force (fx, fy) [N]
         if self._kick > 0.0:
             self._tether = self.params.tether_force_std * self._rng.standard_normal(2)
@@ -389,17 +355,17 @@ class PodWorld(World):
         """Open the gripper's latch (the adhesive turned off); the pod is free again."""
         if self._latch >= 0:
             self.data.eq_active[self._latch] = 0
-        self._caught = False
+        self.referee.caught = False
 
     def step(self) -> None:
-        """One tick: the pod's forces, ``mj_step``, the latch."""
+        """One tick: the pod's forces, ``mj_step``, the referee's judgement of a new contact."""
         d = self.data
         self._apply_pod_forces()
         self._pre_time = float(d.time)
         self._pre_qpos[:] = self._qpos
         self._pre_qvel[:] = self._qvel
         mujoco.mj_step(self.model, d)
-        self._judge_contact()
+        self.referee.judge(self)
 
     # --- the pod --------------------------------------------------------------------------
     def pod_pose(self) -> PlanarPose:
@@ -445,29 +411,63 @@ class PodWorld(World):
         reach = (along * abs(math.cos(yaw_error)) + across * abs(math.sin(yaw_error))) / 2
         n = self._normal
         centre = self.home[:2] + n * (gap + reach) + np.array((-n[1], n[0])) * offset
-        yaw = p.effector_yaw + math.pi - _FACE_ANGLE[face] + yaw_error
-        return PlanarPose(float(centre[0]), float(centre[1]), _wrap(yaw))
+        yaw = p.effector_yaw + math.pi - FACE_ANGLE[face] + yaw_error
+        return PlanarPose(float(centre[0]), float(centre[1]), wrap_angle(yaw))
 
     # --- the catch ------------------------------------------------------------------------
     @property
     def caught(self) -> bool:
         """Whether the gripper's latch holds the pod."""
-        return self._caught
+        return self.referee.caught
 
     @property
     def catch_time(self) -> float | None:
         """Simulated time of the (last) catch [s], None until the pod is caught."""
-        return self._catch_time
+        return self.referee.catch_time
 
     @property
     def hit_count(self) -> int:
         """Contacts of the effector with the pod that began and did not latch, since reset."""
-        return self._hits
+        return self.referee.hits
 
     @property
     def impacts(self) -> list[Impact]:
         """Every contact start since reset, as judged (a copy)."""
-        return list(self._impacts)
+        return list(self.referee.impacts)
+
+    @property
+    def pre_step_time(self) -> float:
+        """The simulated time at the start of the last step [s]."""
+        return self._pre_time
+
+    def pre_step_motion(self) -> tuple[PlanarPose, PlanarVelocity, tuple[float, float]]:
+        """The pod's pose and velocity and the tool's (vx, vy) [m/s], world frame, at the
+        start of the last step (just before its contact forces acted)."""
+        q = self._pre_qpos[self._pq]
+        v = self._pre_qvel[self._pv]
+        tool_v = self._pre_qvel[self._v]
+        pose = PlanarPose(float(q[0]) + self._pod_origin[0], float(q[1]) + self._pod_origin[1], float(q[2]))
+        return (
+            pose,
+            PlanarVelocity(float(v[0]), float(v[1]), float(v[2])),
+            (float(tool_v[0]), float(tool_v[1])),
+        )
+
+    def effector_contact(self) -> FloatArray | None:
+        """The mean point of the pod's contacts with the effector [m], world frame, or None
+        when they do not touch."""
+        d = self.data
+        ncon = int(d.ncon)
+        if not ncon:
+            return None
+        g1 = d.contact.geom1[:ncon]
+        g2 = d.contact.geom2[:ncon]
+        pod, eff = self._pod_geom, self._eff_geom
+        mask = ((g1 == pod) & (g2 == eff)) | ((g1 == eff) & (g2 == pod))
+        if not mask.any():
+            return None
+        point: FloatArray = d.contact.pos[:ncon][mask].mean(axis=0)
+        return point
 
     # --- internals ------------------------------------------------------------------------
     def _apply_pod_forces(self) -> None:
@@ -500,75 +500,7 @@ class PodWorld(World):
         self._noise_next += 1
         return w
 
-    def _judge_contact(self) -> None:
-        d = self.data
-        touching = False
-        ncon = int(d.ncon)
-        if ncon:
-            g1 = d.contact.geom1[:ncon]
-            g2 = d.contact.geom2[:ncon]
-            pod, eff = self._pod_geom, self._eff_geom
-            mask = ((g1 == pod) & (g2 == eff)) | ((g1 == eff) & (g2 == pod))
-            touching = bool(mask.any())
-        if not touching:
-            self._apart += 1
-            if self._apart >= _SEPARATION_TICKS:
-                self._touching = False
-            return
-        self._apart = 0
-        if self._touching or self._caught:
-            return
-        self._touching = True
-        # Simplification: the catch is judged once, at the start of a contact, from the impact's
-        # normal speed and face angle. The truss's collapse, its nonlinear spring and boom, the
-        # outriggers' alignment and the adhesive's shear limit are not modelled; the latch
-        # closes at once and holds until release().
-        speed, angle = self._approach(d.contact.pos[:ncon][mask].mean(axis=0))
-        offset = self._offset()
-        p = self.params
-        catch = bool(
-            self._latch >= 0
-            and p.catch_speed_min <= speed <= p.catch_speed_max
-            and abs(angle) <= p.catch_angle
-            and abs(offset) <= p.catch_offset
-        )
-        t = self._pre_time
-        self._impacts.append(Impact(t, speed, angle, catch, offset))
-        if catch:
-            self._engage_latch()
-            self._caught = True
-            self._catch_time = t
-        else:
-            self._hits += 1
-
-    def _approach(self, point: FloatArray) -> tuple[float, float]:
-        """Normal approach speed [m/s] and face angle error [rad] from the pre-step state."""
-        q = self._pre_qpos[self._pq]
-        v = self._pre_qvel[self._pv]
-        rx = float(point[0]) - (float(q[0]) + self._pod_origin[0])
-        ry = float(point[1]) - (float(q[1]) + self._pod_origin[1])
-        tool_v = self._pre_qvel[self._v]
-        rel = (v[0] - v[2] * ry - tool_v[0], v[1] + v[2] * rx - tool_v[1])
-        speed = -(rel[0] * self._normal[0] + rel[1] * self._normal[1])
-        yaw = float(q[2])
-        psi = self.params.effector_yaw
-        face = self.params.catch_face
-        if face == "any":
-            angle = _wrap(4.0 * (yaw - psi - math.pi)) / 4.0  # nearest of the four faces
-        else:
-            angle = _wrap(yaw + _FACE_ANGLE[face] - psi - math.pi)
-        return float(speed), angle
-
-    def _offset(self) -> float:
-        """The pod's centre from the effector face's centre, along the face (to the normal's
-        left) [m], from the pre-step pod and the present effector."""
-        q = self._pre_qpos[self._pq]
-        tool = self.tool_position()
-        dx = float(q[0]) + self._pod_origin[0] - float(tool[0])
-        dy = float(q[1]) + self._pod_origin[1] - float(tool[1])
-        return float(-dx * self._normal[1] + dy * self._normal[0])
-
-    def _engage_latch(self) -> None:
+    def engage_latch(self) -> None:
         """Weld the pod to the gripper in their present relative pose (the latch closes)."""
         m, d = self.model, self.data
         q = d.qpos[self._pq]
