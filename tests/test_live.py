@@ -381,6 +381,50 @@ def test_space_mmt_runs_live_like_the_simulated_run(tmp_path: Path) -> None:
         assert within(merged["local_model_error_m"][axis], sim["local_model_error_m"][axis], 0.25)
 
 
+LOOPBACK = {
+    "willaert_estimator": (["duration=6"], "n_source_sequence"),
+    "xu_wave": (["duration=3"], "max_operator_force_N"),
+    "catching": (["duration=4"], "outcome"),
+}
+"""The scenarios no two-process test above serves, each run live over loopback: its
+settings and a metric to compare with the simulated run."""
+
+
+@pytest.mark.usefixtures("zenoh_needed")
+@pytest.mark.parametrize("name", list(LOOPBACK))
+def test_every_other_scenario_runs_live(name: str) -> None:
+    """Both sides of the scenario over Zenoh on loopback in this process, authenticated and
+    paced: every tick run, nothing rejected or forged, the drives within the safety layer's
+    bound, every series finite, the joint metrics merged, and one telling metric as in the
+    simulated run of the same plan and seed (the first sources in contact, the largest
+    operator force within 10 %, the first contact's verdict)."""
+    from lagless.live.loopback import run_loopback
+    from lagless.scenarios import get_scenario
+
+    settings, telling = LOOPBACK[name]
+    config = apply_overrides(get_scenario(name).default_config(), settings)
+    run = run_loopback(config, psk=bytes(range(32, 80)), scenario=name, seed=0)
+    live = run.result.metrics
+    sim = _simulated(name, settings)
+    print(name, telling, sim[telling], live[telling], live["missed_share"])
+    _paced(live)
+    for side in ("local", "remote"):
+        assert live[f"{side}_auth_forged"] == live[f"{side}_auth_replayed"] == 0
+    assert live["ticks_run"] == round(float(config.duration) * 1000) and live["authenticated"] is True
+    assert live["watchdog_timeouts"] == 0 and live["rejected_commands"] == 0
+    assert live["max_drive_force_N"] <= 20.0 + 1e-9
+    for key, values in run.result.series.items():
+        if key.endswith("_deg") or key in ("model_point", "prediction_time", "pod_predicted", "pod_delayed"):
+            continue  # NaN where there is nothing to show yet
+        assert np.isfinite(values[~np.isnan(values)]).all(), key
+    plan = get_scenario(name).plan()  # type: ignore[attr-defined]
+    assert set(plan.joint_metrics(config, dict(run.result.series))) <= set(live)
+    if isinstance(sim[telling], float):
+        assert within(live[telling], sim[telling], 0.10)
+    else:  # a sequence of sources: its first two (a late camera result may change the rest)
+        assert live[telling].split(">")[:2] == sim[telling].split(">")[:2]
+
+
 # -- mismatches end both sides ---------------------------------------------------------------------
 
 

@@ -52,6 +52,7 @@ __all__ = [
     "run_plan",
     "run_sites",
     "schedule_robot_site",
+    "symmetric_channels",
 ]
 
 Series = dict[str, np.ndarray]
@@ -263,6 +264,22 @@ def run_sites(
     t, local_series = local_recorder.result()
     local.finish(local_series)
     return SitesRun(timing, t, {**local_series, **remote_series}, outcome)
+
+
+class _Impaired(Protocol):
+    @property
+    def delay(self) -> float: ...
+    @property
+    def jitter(self) -> float: ...
+    @property
+    def loss(self) -> float: ...
+
+
+def symmetric_channels(config: _Impaired) -> tuple[ChannelConfig, ChannelConfig]:
+    """The (forward, backward) channels of a config with a round-trip ``delay`` [s], a
+    ``jitter`` [s] and a ``loss`` [-]: each direction half the delay, with that jitter and loss."""
+    channel = ChannelConfig(delay=config.delay / 2, jitter=config.jitter, loss=config.loss)
+    return channel, channel
 
 
 MetricsFn = Callable[[Any, Series], dict[str, MetricValue]]

@@ -25,7 +25,7 @@ import numpy as np
 from lagless.clock import TICK, Rate, Scheduler, StepFn
 from lagless.config import as_dict, check, group, param
 from lagless.control import CartesianController, CartesianGains
-from lagless.link import Capabilities, ChannelConfig, Endpoint
+from lagless.link import Capabilities, Endpoint
 from lagless.local import DirectFeedback, LocalSide
 from lagless.metrics import operator_port_metrics, rms
 from lagless.operators import (
@@ -37,7 +37,7 @@ from lagless.operators import (
     device_preset,
 )
 from lagless.results import FigureSpec, MetricValue, Panel, RunResult, narrowed
-from lagless.run import HalfDefaults, Plan, Streams, run_plan, schedule_robot_site
+from lagless.run import HalfDefaults, Plan, Streams, run_plan, schedule_robot_site, symmetric_channels
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
@@ -51,7 +51,6 @@ __all__ = [
     "DirectRemoteHalf",
     "DirectScenario",
     "direct_capabilities",
-    "direct_link_configs",
     "direct_plan",
     "direct_result",
     "direct_streams",
@@ -104,13 +103,6 @@ def direct_streams(seed: int) -> Streams:
     """The streams of a run with ``seed``: the link's, and the force sensor's noise."""
     link_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
     return Streams(link_rng, (sensor_rng,))
-
-
-def direct_link_configs(config: DirectConfig) -> tuple[ChannelConfig, ChannelConfig]:
-    """The (forward, backward) channels: each half the round-trip delay, with the jitter
-    and the loss of the config."""
-    channel = ChannelConfig(delay=config.delay / 2, jitter=config.jitter, loss=config.loss)
-    return channel, channel
 
 
 def direct_capabilities(config: DirectConfig, side: str) -> Capabilities:
@@ -315,7 +307,7 @@ def direct_plan() -> Plan:
     return Plan(
         name="direct",
         streams=direct_streams,
-        link_configs=direct_link_configs,
+        link_configs=symmetric_channels,
         build_remote=lambda config, endpoint, rngs: DirectRemoteHalf(config, endpoint, *rngs),
         build_local=lambda config, endpoint, rngs, live: DirectLocalHalf(config, endpoint),
         capabilities=direct_capabilities,

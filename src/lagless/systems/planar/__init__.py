@@ -3,7 +3,8 @@ vision-augmented paper): scenarios ``willaert_estimator`` and ``willaert_bilater
 
 Read in this order:
 
-- the scenarios: :mod:`.willaert`, with their metrics and figures (:mod:`.report`);
+- the scenarios: :mod:`.willaert`, their two halves (:mod:`.sides`) and the operator's
+  scripts (:mod:`.script`), with their metrics and figures (:mod:`.report`);
 - the world: the curved-surface scene (:mod:`.world`, ``scenes/curved_surface.xml``) with its
   compliant planar arm (:mod:`.arm_world`), the arm's kinematics and force control
   (:mod:`.arm_control`) and the head's stereo camera (:mod:`.stereo`);

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from lagless.clock import TICK, Rate, Scheduler, StepFn
-from lagless.link import Capabilities, ChannelConfig, Endpoint
+from lagless.link import Capabilities, Endpoint
 from lagless.local import DirectFeedback, Feedback, LocalSide
 from lagless.operators import ContourOperator, HapticDevice
 from lagless.operators import device_preset as preset
@@ -46,7 +46,6 @@ __all__ = [
     "PlanarLocalHalf",
     "PlanarRemoteHalf",
     "planar_capabilities",
-    "planar_link_configs",
     "planar_streams",
 ]
 
@@ -59,13 +58,6 @@ def planar_streams(seed: int) -> Streams:
     sensor's noise), 2 (the camera's) and 3 (the estimator's RANSAC)."""
     link_rng, force_rng, camera_rng, ransac_rng = np.random.default_rng(seed).spawn(4)
     return Streams(link_rng, (force_rng, camera_rng, ransac_rng))
-
-
-def planar_link_configs(config: WillaertConfig) -> tuple[ChannelConfig, ChannelConfig]:
-    """The (forward, backward) channels: each half the round-trip delay, with the config's
-    jitter and loss."""
-    channel = ChannelConfig(delay=config.delay / 2, jitter=config.jitter, loss=config.loss)
-    return channel, channel
 
 
 def planar_capabilities(config: WillaertConfig, side: str) -> Capabilities:

@@ -21,7 +21,7 @@ from lagless.clock import Rate
 from lagless.config import check, group, param
 from lagless.operators import DEVICE_PRESETS, OperatorParams
 from lagless.results import RunResult
-from lagless.run import Plan, run_plan
+from lagless.run import Plan, run_plan, symmetric_channels
 from lagless.scenarios.base import ProgressFn
 from lagless.systems.planar.hybrid import HybridGains
 from lagless.systems.planar.report import (
@@ -35,7 +35,6 @@ from lagless.systems.planar.sides import (
     PlanarLocalHalf,
     PlanarRemoteHalf,
     planar_capabilities,
-    planar_link_configs,
     planar_streams,
 )
 from lagless.systems.planar.stereo import StereoParams
@@ -126,7 +125,7 @@ def planar_plan(name: str, bilateral: bool) -> Plan:
     return Plan(
         name=name,
         streams=planar_streams,
-        link_configs=planar_link_configs,
+        link_configs=symmetric_channels,
         build_remote=lambda config, endpoint, rngs: PlanarRemoteHalf(config, endpoint, *rngs),
         build_local=lambda config, endpoint, rngs, live: PlanarLocalHalf(config, endpoint, bilateral),
         capabilities=planar_capabilities,

@@ -24,7 +24,7 @@ from lagless.config import check, group, param
 from lagless.control import CartesianGains
 from lagless.operators import DEVICE_PRESETS, OperatorParams
 from lagless.results import MetricValue, RunResult
-from lagless.run import Plan, run_plan
+from lagless.run import Plan, run_plan, symmetric_channels
 from lagless.scenarios.base import ProgressFn
 from lagless.systems.pointcloud.contact_properties import ContactPropertyParams
 from lagless.systems.pointcloud.proxy import CloudProxyParams
@@ -34,7 +34,6 @@ from lagless.systems.pointcloud.sides import (
     XuLocalHalf,
     XuRemoteHalf,
     xu_capabilities,
-    xu_link_configs,
     xu_streams,
 )
 from lagless.systems.pointcloud.tof import ToFParams
@@ -94,7 +93,7 @@ def xu_plan() -> Plan:
     return Plan(
         name="xu_exploration",
         streams=xu_streams,
-        link_configs=xu_link_configs,
+        link_configs=symmetric_channels,
         build_remote=lambda config, endpoint, rngs: XuRemoteHalf(config, endpoint, *rngs),
         build_local=lambda config, endpoint, rngs, live: XuLocalHalf(config, endpoint, live=live),
         capabilities=xu_capabilities,

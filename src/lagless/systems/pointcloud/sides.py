@@ -24,7 +24,7 @@ import numpy as np
 
 from lagless.clock import TICK, Rate, Scheduler, StepFn
 from lagless.control import CartesianController
-from lagless.link import Capabilities, ChannelConfig, Endpoint
+from lagless.link import Capabilities, Endpoint
 from lagless.local import LocalSide
 from lagless.operators import ContourOperator, HapticDevice
 from lagless.operators import device_preset as preset
@@ -43,7 +43,7 @@ from lagless.world import World
 if TYPE_CHECKING:
     from lagless.systems.pointcloud.exploration import XuConfig
 
-__all__ = ["WORKSPACE", "XuLocalHalf", "XuRemoteHalf", "xu_capabilities", "xu_link_configs", "xu_streams"]
+__all__ = ["WORKSPACE", "XuLocalHalf", "XuRemoteHalf", "xu_capabilities", "xu_streams"]
 
 WORKSPACE = (0.35, 0.2, 0.16)
 """Half-extents of the book-and-plank robot's slide travel [m] (the scene's joints)."""
@@ -54,13 +54,6 @@ def xu_streams(seed: int) -> Streams:
     sensor's noise) and 2 (the camera's)."""
     link_rng, force_rng, camera_rng = np.random.default_rng(seed).spawn(3)
     return Streams(link_rng, (force_rng, camera_rng))
-
-
-def xu_link_configs(config: XuConfig) -> tuple[ChannelConfig, ChannelConfig]:
-    """The (forward, backward) channels: T_f = T_b = half the round trip, with the config's
-    jitter and loss."""
-    channel = ChannelConfig(delay=config.delay / 2, jitter=config.jitter, loss=config.loss)
-    return channel, channel
 
 
 def xu_capabilities(config: XuConfig, side: str) -> Capabilities:

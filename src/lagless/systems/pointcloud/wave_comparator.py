@@ -46,13 +46,12 @@ from lagless.config import check, group, param
 from lagless.messages import WaveForward
 from lagless.operators import DEVICE_PRESETS, OperatorParams
 from lagless.results import RunResult
-from lagless.run import Plan, run_plan
+from lagless.run import Plan, run_plan, symmetric_channels
 from lagless.scenarios.base import ProgressFn
 from lagless.systems.pointcloud.wave_halves import (
     WaveLocalHalf,
     WaveRemoteHalf,
     wave_capabilities,
-    wave_link_configs,
     wave_streams,
 )
 from lagless.systems.pointcloud.wave_report import (
@@ -133,7 +132,7 @@ def wave_plan() -> Plan:
     return Plan(
         name="xu_wave",
         streams=wave_streams,
-        link_configs=wave_link_configs,
+        link_configs=symmetric_channels,
         build_remote=lambda config, endpoint, rngs: WaveRemoteHalf(config, endpoint, *rngs),
         build_local=lambda config, endpoint, rngs, live: WaveLocalHalf(config, endpoint),
         capabilities=wave_capabilities,

@@ -29,7 +29,7 @@ from lagless.clock import TICK, Scheduler, StepFn
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.control import CartesianController, CartesianGains
 from lagless.errors import ConfigError
-from lagless.link import Capabilities, ChannelConfig, Endpoint
+from lagless.link import Capabilities, Endpoint
 from lagless.operators import ContourOperator, HapticDevice, device_preset
 from lagless.run import HalfDefaults, Streams, schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
@@ -44,7 +44,7 @@ from lagless.world import World
 if TYPE_CHECKING:
     from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
 
-__all__ = ["WaveLocalHalf", "WaveRemoteHalf", "wave_capabilities", "wave_link_configs", "wave_streams"]
+__all__ = ["WaveLocalHalf", "WaveRemoteHalf", "wave_capabilities", "wave_streams"]
 
 
 def wave_streams(seed: int) -> Streams:
@@ -52,13 +52,6 @@ def wave_streams(seed: int) -> Streams:
     force sensor's noise)."""
     link_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
     return Streams(link_rng, (sensor_rng,))
-
-
-def wave_link_configs(config: XuWaveConfig) -> tuple[ChannelConfig, ChannelConfig]:
-    """The (forward, backward) channels: each half the round-trip delay, with the config's
-    jitter and loss."""
-    channel = ChannelConfig(delay=config.delay / 2, jitter=config.jitter, loss=config.loss)
-    return channel, channel
 
 
 def wave_capabilities(config: XuWaveConfig, side: str) -> Capabilities:

@@ -4,11 +4,15 @@ scenarios ``catching`` and ``contact``.
 Read in this order:
 
 - the scenarios: :mod:`.catching` and :mod:`.contact`, each a series of trials
-  (:mod:`.trial`), with their metrics and figures (:mod:`.report`);
-- the world: the air-bearing test-bed (:mod:`.world`, ``scenes/air_bearing_pod.xml``) and the
-  ceiling camera's fiducial tracker (:mod:`.fiducial`);
-- the remote side (:mod:`.remote`): the robot beside the pod, sending the tracked poses;
-- the local side (:mod:`.pod_feedback`): the pod's state estimated from delayed poses
+  (:mod:`.trial`, set up by :mod:`.setup`), each trial its two halves (:mod:`.halves`) and,
+  served live, a plan (:mod:`.trial_plan`); their metrics and figures (:mod:`.report`);
+- the world: the air-bearing test-bed (:mod:`.world`, ``scenes/air_bearing_pod.xml``), its
+  catch referee (:mod:`.referee`) and the ceiling camera's fiducial tracker
+  (:mod:`.fiducial`);
+- the remote side (:mod:`.remote`): the robot beside the pod, under its position servo
+  (:mod:`.servo`), sending the tracked poses;
+- the local side (:mod:`.pod_feedback`), built from the declared test-bed (:mod:`.cad`):
+  the pod's state estimated from delayed poses
   (:mod:`.pod_state`), the pod model of eq. (1) (:mod:`.pod`) propagated over the delay
   (:mod:`.propagation`, with the integrators of :mod:`.integrators`), the local contact
   model (:mod:`.local_contact`), the switching rule of Fig. 3 (:mod:`.switching`), the
