@@ -45,7 +45,8 @@ class ArmKinematics:
     """Rigid forward kinematics, Jacobian and inverse of the planar two-link arm.
 
     link1: shoulder to elbow [m]; link2: elbow to tip, the stick included [m]; base: the
-    shoulder axis in the plane, (x, y) or (x, y, z) world [m] (a z is ignored).
+    shoulder axis in the plane, (x, y) or (x, y, z) world [m] (a z is the working plane's
+    height, :attr:`height`, 0 without one).
     """
 
     def __init__(self, link1: float, link2: float, base: Sequence[float] = (0.0, 0.0)) -> None:
@@ -57,6 +58,8 @@ class ArmKinematics:
         self.link1 = float(link1)
         self.link2 = float(link2)
         self.base: tuple[float, float] = (b[0], b[1])
+        self.height = b[2] if len(b) == 3 else 0.0
+        """The height of the arm's working plane [m], world frame."""
 
     @property
     def reach(self) -> tuple[float, float]:

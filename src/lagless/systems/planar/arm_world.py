@@ -30,7 +30,7 @@ from lagless.world.world import Contact, list_contacts
 if TYPE_CHECKING:
     from lagless.systems.planar.world import CurvedSurfaceParams
 
-__all__ = ["ArmWorld"]
+__all__ = ["ArmWorld", "MotorEncoders"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -53,6 +53,20 @@ def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     if i < 0:
         raise ConfigError(f"the model has no {kind.name[6:].lower()} named {name!r}")
     return i
+
+
+class MotorEncoders:
+    """The arm's two motor encoders: the robot's own reading of its joints.
+
+    world: the arm world
+    """
+
+    def __init__(self, world: ArmWorld) -> None:
+        self._world = world
+
+    def read(self) -> tuple[FloatArray, FloatArray]:
+        """The shoulder and elbow motors' angles (2,) [rad] and velocities (2,) [rad/s]."""
+        return self._world.joint_positions(), self._world.joint_velocities()
 
 
 class ArmWorld:

@@ -18,7 +18,7 @@ from lagless.messages import NewestOnly, OperatorCommand, RobotState, TaskComman
 from lagless.safety import Actuated
 from lagless.sensors import ForceSensor
 from lagless.systems.planar.arm_control import ArmForceController
-from lagless.systems.planar.arm_world import ArmWorld
+from lagless.systems.planar.arm_world import ArmWorld, MotorEncoders
 from lagless.systems.planar.hybrid import HybridGains, hybrid_force
 from lagless.systems.planar.plane_model import plane_update
 from lagless.systems.planar.selector import Frame, PlaneEstimator
@@ -107,7 +107,8 @@ class PlaneRemoteSide:
         self.state_rate = state_rate
         self.estimator_rate = Rate(1) if estimator_rate is None else estimator_rate
         self.origin = np.asarray(origin, dtype=float)[:2]
-        self.height = float(world.tip_position()[2])  # the arm's working plane [m] (fixed)
+        self.encoders = MotorEncoders(world)
+        self.height = self.kinematics.height  # the arm's working plane [m] (fixed)
         self._tasks = NewestOnly[TaskCommand | OperatorCommand](TaskCommand, OperatorCommand)
         self.task_position = self.origin.copy()  # x_task, world x/y [m]
         self.task_force = np.zeros(2)  # F_task [N]
@@ -125,8 +126,9 @@ class PlaneRemoteSide:
     def _encoders(self) -> tuple[np.ndarray, np.ndarray]:
         """Tip position [m] and velocity [m/s], x/y world, from the motor encoders and the
         arm's rigid kinematics (the arm's compliance and backlash make them err)."""
-        q = self._arm.joint_positions = self.world.joint_positions()
-        return self.kinematics.tip_motion(q, self.world.joint_velocities())
+        q, qd = self.encoders.read()
+        self._arm.joint_positions = q
+        return self.kinematics.tip_motion(q, qd)
 
     def control(self, tick: int, t: float) -> None:
         """Before the physics step: take the newest task, drive the motors."""
