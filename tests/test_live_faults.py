@@ -26,6 +26,7 @@ import pytest
 from lagless.clock import TICK
 from lagless.config import apply_overrides
 from lagless.link import ChannelConfig, GilbertElliott, PacketSealer
+from lagless.local import LinkLossParams
 from lagless.messages import HEADER_SIZE, OperatorCommand, encode
 from lagless.operators import Phase, device_preset
 from lagless.safety import SafetyParams, SafetyState
@@ -63,8 +64,8 @@ FAULTS = {
     "bursts": Fault(ChannelConfig(burst=GilbertElliott(p_good_to_bad=0.01, p_bad_to_good=0.2)), 3.0),
     "duplicates 1 %": Fault(ChannelConfig(duplicate=0.01), 3.0),
     "reordering 5 %": Fault(ChannelConfig(reorder=0.05, reorder_delay=0.003), 3.0),
-    "outage 1 s": Fault(ChannelConfig(outages=((1.0, 2.0),)), 4.0, (1.0, 2.0)),
-    "outage 10 s": Fault(ChannelConfig(outages=((1.0, 11.0),)), 13.0, (1.0, 11.0)),
+    "outage 1 s": Fault(ChannelConfig(outages=((1.0, 2.0),)), 5.0, (1.0, 2.0)),
+    "outage 10 s": Fault(ChannelConfig(outages=((1.0, 11.0),)), 14.0, (1.0, 11.0)),
 }
 
 
@@ -122,10 +123,13 @@ def test_fault_matrix(name: str) -> None:
         hold = s["robot_position"][held]
         assert np.linalg.norm(hold - hold[0], axis=1).max() < 0.003
         assert m["watchdog_timeouts"] == 1 and m["watchdog_resyncs"] == 2  # the start, and after
-        # Recovered: active again, and tracking the operator, within 1.5 s of the link's return.
+        # Recovered: active again within 1.5 s of the link's return, and tracking the operator
+        # once the operator's side has also settled (it faded the force out during the outage,
+        # so the operator may have pressed on into where the robot was not, and it brings the
+        # force back passively over LinkLossParams.settle).
         after = t >= end + 1.5
         assert (state[after] == SafetyState.ACTIVE).all()
-        assert error[after].max() < 0.005
+        assert error[t >= end + 1.5 + LinkLossParams().settle].max() < 0.005
         assert forward.lost_outage > 0
 
 

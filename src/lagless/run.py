@@ -31,6 +31,7 @@ import numpy as np
 
 from lagless.clock import Rate, RunTiming, Scheduler, StepFn, ticks_for
 from lagless.link import Capabilities, ChannelConfig, Endpoint, SimulatedLink
+from lagless.local import LocalSide
 from lagless.messages import Message
 from lagless.metrics import link_metrics, timing_metrics
 from lagless.recorder import Recorder
@@ -133,6 +134,11 @@ class LocalHalf(Protocol):
 
     @property
     def layout(self) -> dict[str, int]: ...
+
+    @property
+    def local(self) -> LocalSide:
+        """The local side, for a live run to watch its link."""
+        ...
 
     def schedule(self, scheduler: Scheduler) -> None: ...
 

@@ -12,17 +12,24 @@ the scenario's own function (for ``direct``, :class:`~lagless.systems.direct.sce
 the simulated operator, the haptic device and the local side, as in a simulated run), and
 the local side also sends a :class:`~lagless.messages.Heartbeat` every 50 ms (20 Hz), which
 keeps the remote side's watchdog content however rarely commands are sent.
+
+The local side watches the link (:class:`~lagless.local.LinkWatch`): when nothing has come
+from the robot side for 0.25 s (its heartbeats come every 50 ms), a held force (``direct``,
+``xu_wave``) fades out over 0.2 s and comes back the same way; a local model goes on being
+rendered. Besides the scenario's series it records ``link_down`` (0 or 1) and
+``force_weight`` (the share of the feedback's force shown).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from lagless.clock import Rate, Scheduler
+from lagless.clock import TICK, Rate, Scheduler
 from lagless.link import ChannelStats
 from lagless.live.loop_link import LoopEndpoint
 from lagless.live.options import ServeOptions
 from lagless.live.registry import LocalHalf, Plan
+from lagless.local import LinkLossParams
 from lagless.messages import Heartbeat
 from lagless.results import MetricValue
 
@@ -40,6 +47,7 @@ class LocalLoop:
     config: the scenario's config
     endpoint: the local side's loop endpoint
     rngs: the local half's generators (:attr:`~lagless.run.Streams.local`)
+    link_loss: what the local side does when the robot side falls silent
     """
 
     side = "local"
@@ -50,13 +58,15 @@ class LocalLoop:
         config: object,
         endpoint: LoopEndpoint,
         rngs: tuple[np.random.Generator, ...] = (),
+        link_loss: LinkLossParams | None = None,
     ) -> None:
         self.entry = entry
         self.config = config
         self.endpoint = endpoint
         self.half: LocalHalf = entry.build_local(config, endpoint, rngs, True)
-        self.layout = dict(self.half.layout)
-        self.units: dict[str, str] = {}  # of the series added here: none
+        self.watch = self.half.local.watch_link(link_loss)
+        self.layout = {**self.half.layout, "link_down": 1, "force_weight": 1}
+        self.units = {"link_down": "-", "force_weight": "-"}  # of the series added here
         self.heartbeats = 0
 
     def _beat(self, tick: int, t: float) -> None:
@@ -69,7 +79,8 @@ class LocalLoop:
         scheduler.add("heartbeat", HEARTBEAT_RATE, self._beat)
 
     def row(self) -> list[float]:
-        return self.half.row()
+        watch = self.watch
+        return [*self.half.row(), float(watch.down), watch.weight]
 
     def finish(self, series: dict[str, np.ndarray]) -> None:
         self.half.finish(series)
@@ -82,12 +93,19 @@ class LocalLoop:
         return self.endpoint.stats_out, self.endpoint.stats_in
 
     def metrics(self, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
-        """The scenario's local metrics and the heartbeats sent."""
-        return {**self.entry.local_metrics(self.config, series), "heartbeats_sent": self.heartbeats}
+        """The scenario's local metrics, the heartbeats sent, and how the link was lost:
+        ``link_losses`` (times it went down) and ``link_down_time_s``."""
+        down = series["link_down"]
+        return {
+            **self.entry.local_metrics(self.config, series),
+            "heartbeats_sent": self.heartbeats,
+            "link_losses": self.watch.losses,
+            "link_down_time_s": float(np.count_nonzero(down > 0.5) * self.entry.record.period * TICK),
+        }
 
     def status(self) -> str:
-        """The side's part of the status line (nothing more)."""
-        return ""
+        """The side's part of the status line: the fade, while the link is down."""
+        return self.watch.status()
 
 
 def serve_local(options: ServeOptions) -> int:

@@ -137,7 +137,7 @@ def run_loopback(
         local_ep = LoopEndpoint(LoopPipe(carrier, local_in, local_rng))
         remote = RemoteLoop(entry, config, remote_ep, remote_rngs, live.safety)
         opened.append(remote)
-        local = LocalLoop(entry, config, local_ep, local_rngs)
+        local = LocalLoop(entry, config, local_ep, local_rngs, live.link_loss)
         opened.append(local)
         paced = PacedLoop()
         duration = entry.duration(config)

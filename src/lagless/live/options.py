@@ -3,7 +3,9 @@
 The scenario's parameters are set as for a simulated run (``--delay``, ``--loss``,
 ``--duration`` and ``--set NAME=VALUE``); the live run's own parameters, the safety layer
 of the remote side, are set with ``--set safety.NAME=VALUE`` (for example
-``--set safety.watchdog.timeout=0.5``; see :class:`~lagless.safety.SafetyParams`).
+``--set safety.watchdog.timeout=0.5``; see :class:`~lagless.safety.SafetyParams`), and the
+local side's fade on a lost link with ``--set link_loss.NAME=VALUE``
+(:class:`~lagless.local.LinkLossParams`).
 
 Both sides must agree on everything in :meth:`ServeOptions.agreed`: the scenario's config,
 whether packets are authenticated, and the seed. The handshake compares its digest and
@@ -22,6 +24,7 @@ from lagless.errors import ConfigError
 from lagless.link import ChannelConfig, SecretBytes, load_key_file
 from lagless.link.zenoh_pipe import TlsConfig, key_expr, parse_endpoint
 from lagless.live.registry import get_servable
+from lagless.local import LinkLossParams
 from lagless.priority import PRIORITIES
 from lagless.safety import SafetyParams
 
@@ -33,9 +36,11 @@ SIDES = ("remote", "local")
 
 @dataclass(frozen=True)
 class LiveParams:
-    """The live run's own parameters (``--set safety.NAME=VALUE``)."""
+    """The live run's own parameters (``--set safety.NAME=VALUE``, ``--set link_loss.NAME=VALUE``):
+    the remote side's safety layer, the local side's reaction to a silent robot side."""
 
     safety: SafetyParams = group(SafetyParams)
+    link_loss: LinkLossParams = group(LinkLossParams)
 
 
 @dataclass(frozen=True)
@@ -135,7 +140,7 @@ def resolve_options(
         raise ConfigError(
             "a tls/ endpoint needs --tls-root-ca (to connect) or --tls-cert and --tls-key (to listen)"
         )
-    ours = [s for s in settings if s.partition("=")[0].strip().startswith("safety.")]
+    ours = [s for s in settings if s.partition("=")[0].strip().startswith(("safety.", "link_loss."))]
     theirs = [s for s in settings if s not in ours]
     for name, value in (("delay", delay), ("loss", loss), ("duration", duration)):
         if value is not None:

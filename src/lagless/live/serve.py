@@ -135,7 +135,7 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
             if side == "remote":
                 loop = RemoteLoop(entry, config, endpoint, own_rngs, options.live.safety)
             else:
-                loop = LocalLoop(entry, config, endpoint, own_rngs)
+                loop = LocalLoop(entry, config, endpoint, own_rngs, options.live.link_loss)
             paced = PacedLoop(REMOTE_SPIN_S if side == "remote" else HAPTIC_SPIN_S)
             loop.schedule(paced.scheduler)
             recorder = record_site(paced.scheduler, f"{side}_recorder", loop, duration, entry.record)
@@ -273,6 +273,8 @@ def side_result(
     }
     if options.side == "remote":
         live["safety"] = as_dict(options.live.safety)
+    else:
+        live["link_loss"] = as_dict(options.live.link_loss)
     result.config = {**result.config, "live": live}
     result.timing = timing
     return result

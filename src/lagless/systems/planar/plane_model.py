@@ -59,6 +59,8 @@ class PlaneFeedback:
     handle's inertia is neglected). Updates older than the newest revision are ignored.
     """
 
+    renders_model = True  # a local model: it stays valid while the link is down
+
     def __init__(self, stiffness: float, smoothing_time: float = 0.0) -> None:
         check_range("smoothing_time [s]", smoothing_time, 0.0, 10.0)
         self.proxy = PlaneProxy(stiffness)

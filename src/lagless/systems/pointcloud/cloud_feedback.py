@@ -139,6 +139,8 @@ class CloudFeedback:
     :attr:`rejected` and ignored.
     """
 
+    renders_model = True  # a local model: it stays valid while the link is down
+
     def __init__(
         self,
         proxy: CloudProxyParams,

@@ -73,6 +73,8 @@ class WaveMaster:
     newer one arrives (older packets are ignored); the filter runs every tick on what is held.
     """
 
+    renders_model = False  # the wave force is the remote side's, held
+
     def __init__(
         self, impedance: Impedance, position_scale: float, force_scale: float, wave_filter: WaveFilter
     ) -> None:
@@ -130,9 +132,12 @@ class WaveLocalSide(LocalSide):
     def step(self, tick: int, t: float) -> None:
         """One haptic tick at time ``t`` [s]."""
         master = self.master
-        for packet in self.endpoint.receive(t):
+        packets = self.endpoint.receive(t)
+        for packet in packets:
             master.on_packet(packet)
-        self.motor_force = master.force(t, self.device.position, self.device.velocity)
+        self.motor_force = self.shown(
+            t, bool(packets), master.force(t, self.device.position, self.device.velocity)
+        )
         u = master.u_out
         if self.coder.update_inplace(u):
             self.endpoint.send(master.command(self.device), t)

@@ -76,6 +76,8 @@ class PodFeedback:
     back along the face's normal.
     """
 
+    renders_model = True  # a local model: it stays valid while the link is down
+
     def __init__(
         self,
         estimator: PodStateEstimator,
