@@ -53,8 +53,9 @@ def test_sliding_friction_is_the_coefficient_configured() -> None:
 
 
 def test_a_contact_too_stiff_for_the_step_is_refused() -> None:
-    with pytest.raises(ConfigError, match="book_stiffness"):
-        build_book_plank_world(BookPlankParams(book_stiffness=1e5 - 1, book_damping=999.0))
+    # within the declared ranges, a light tool makes the contact too stiff for the step
+    with pytest.raises(ConfigError, match=r"book_stiffness / book_damping too high for a 0\.06 kg tool"):
+        build_book_plank_world(BookPlankParams(tool_mass=0.05, tip_mass=0.01, book_damping=100.0))
 
 
 # --- the ToF camera -----------------------------------------------------------------------

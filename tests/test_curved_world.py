@@ -225,13 +225,18 @@ def test_only_the_tip_touches_the_surface_over_the_arc() -> None:
 @pytest.mark.parametrize(
     ("kind", "values", "message"),
     [
-        (CurvedSurfaceParams, {"surface_radius": 0.5}, "maximum 0.22"),
-        (CurvedSurfaceParams, {"surface_radius": 0.2}, r"0\.662 \.\. 0\.686 m"),
+        (CurvedSurfaceParams, {"surface_radius": 0.5}, "maximum 0.16"),
+        (CurvedSurfaceParams, {"surface_radius": 0.16, "surface_x": 0.61}, r"0\.637 \.\. 0\.687 m"),
         (CurvedSurfaceParams, {"friction": -0.1}, "minimum 0"),
         (CurvedSurfaceParams, {"backlash": 0.1}, "maximum 0.05"),
         (CurvedSurfaceParams, {"elbow_stiffness": 0.0}, "minimum 1"),
         (CurvedSurfaceParams, {"timestep": 0.002}, "maximum 0.001"),
-        (CurvedSurfaceParams, {"surface_x": 0.3}, r"0\.608 \.\. 0\.684 m"),
+        (CurvedSurfaceParams, {"surface_x": 0.3}, "minimum 0.61"),
+        (
+            CurvedSurfaceParams,
+            {"surface_radius": 0.03, "surface_x": 0.68, "surface_y": 0.23},
+            r"0\.527 \.\. 0\.655 m",
+        ),
         (CurvedSurfaceParams, {"surface_x": math.nan}, "finite"),
         (StereoParams, {"noise_std": -0.1}, "minimum 0"),
         (StereoParams, {"width": 4}, "minimum 8"),
@@ -244,8 +249,10 @@ def test_bad_params_raise_with_the_valid_range(kind: type, values: dict[str, flo
 
 
 def test_a_contact_too_stiff_for_the_step_is_refused() -> None:
-    with pytest.raises(ConfigError, match=r"contact_stiffness .* at most"):
+    # the declared range stops at what the tip's mass allows at a 1 ms step
+    with pytest.raises(ConfigError, match=r"contact_stiffness=1e\+06 N/m is above its maximum 450000"):
         build_curved_world(CurvedSurfaceParams(contact_stiffness=1e6))
+    build_curved_world(CurvedSurfaceParams(contact_stiffness=4.5e5, contact_damping=450.0))  # its edge runs
 
 
 def test_two_identical_runs_are_identical() -> None:

@@ -12,6 +12,8 @@ stays within a small tolerance (default 0.05 J), and every force stayed finite.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from lagless.clock import TICK
@@ -53,19 +55,23 @@ def rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values * values)))
 
 
-def link_metrics(forward: ChannelStats, backward: ChannelStats, duration: float) -> dict[str, float]:
+def link_metrics(
+    forward: ChannelStats, backward: ChannelStats, duration: float
+) -> dict[str, float | int | None]:
     """Packet and bit rates, loss and latency of both link directions.
 
     forward, backward: the :class:`~lagless.link.ChannelStats` of each direction;
-    duration: the run's simulated duration [s].
+    duration: the run's simulated duration [s]. A direction that delivered no packet has no
+    latency (None).
     """
-    out: dict[str, float] = {}
+    out: dict[str, float | int | None] = {}
     for direction, stats in (("forward", forward), ("backward", backward)):
         s = stats.summary(duration)
         out[f"packet_rate_{direction}_hz"] = float(s["packet_rate_hz"])
         out[f"bitrate_{direction}_bps"] = float(s["bitrate_bps"])
         out[f"loss_rate_{direction}"] = float(s["loss_rate"])
-        out[f"mean_latency_{direction}_s"] = float(s["mean_latency_s"])
+        latency = float(s["mean_latency_s"])
+        out[f"mean_latency_{direction}_s"] = None if math.isnan(latency) else latency
         out[f"decode_errors_{direction}"] = int(stats.decode_errors)
     return out
 

@@ -77,7 +77,13 @@ class DirectConfig:
     device: str = param("omega6", "-", "haptic device preset", choices=tuple(DEVICE_PRESETS))
     force_scale: float = param(1.0, "-", "displayed force per measured force", low=0.0, high=10.0)
     wall_stiffness: float = param(3000.0, "N/m", "wall contact stiffness", low=10.0, high=5e5)
-    wall_damping: float = param(5.0, "N·s/m", "wall contact damping", low=0.0, high=1e4)
+    wall_damping: float = param(
+        5.0,
+        "N·s/m",
+        "wall contact damping (at most what the tool's mass allows at 1 ms)",
+        low=0.0,
+        high=500.0,
+    )
     wall_friction: float = param(0.3, "-", "wall Coulomb friction coefficient", low=0.0, high=2.0)
     wall_distance: float = param(
         0.05, "m", "distance from the robot's home to the wall face", low=0.02, high=0.14
@@ -86,7 +92,7 @@ class DirectConfig:
     robot_damping: float = param(40.0, "N·s/m", "robot position-control damping", low=0.0, high=1e4)
     robot_force_limit: float = param(20.0, "N", "robot actuator force limit per axis", low=0.1, high=1000.0)
     force_noise: float = param(0.02, "N", "force sensor noise (std per axis)", low=0.0, high=10.0)
-    encoder_resolution: float = param(1e-6, "m", "robot encoder resolution", low=0.0, high=1e-2)
+    encoder_resolution: float = param(1e-6, "m", "robot encoder resolution", low=1e-9, high=1e-2)
     energy_tolerance: float = param(
         0.05, "J", "energy the operator's port may generate and still count as stable", low=0.0, high=100.0
     )

@@ -99,12 +99,20 @@ def _arc_ok(distance: npt.ArrayLike, radius: float) -> npt.NDArray[np.bool_]:
 class CurvedSurfaceParams:
     """The curved-surface scene's physical parameters (see the module docstring)."""
 
-    surface_radius: float = param(0.12, "m", "radius of the cylindrical surface", low=0.03, high=0.22)
-    surface_x: float = param(0.64, "m", "x of the cylinder's axis, world frame", low=-1.0, high=1.0)
-    surface_y: float = param(0.0, "m", "y of the cylinder's axis, world frame", low=-1.0, high=1.0)
+    # The ranges are what the arm reaches with the other parameters at their defaults; the
+    # axis's distance from the base is checked against the radius together (one line).
+    surface_radius: float = param(0.12, "m", "radius of the cylindrical surface", low=0.03, high=0.16)
+    surface_x: float = param(0.64, "m", "x of the cylinder's axis, world frame", low=0.61, high=0.68)
+    surface_y: float = param(0.0, "m", "y of the cylinder's axis, world frame", low=-0.23, high=0.23)
     friction: float = param(0.3, "-", "Coulomb friction coefficient, tip on surface", low=0.0, high=2.0)
-    contact_stiffness: float = param(20000.0, "N/m", "surface contact stiffness", low=100.0, high=1e6)
-    contact_damping: float = param(50.0, "N·s/m", "surface contact damping", low=0.0, high=1e4)
+    contact_stiffness: float = param(
+        20000.0,
+        "N/m",
+        "surface contact stiffness (at most what the tip's mass allows at 1 ms)",
+        low=100.0,
+        high=4.5e5,
+    )
+    contact_damping: float = param(50.0, "N·s/m", "surface contact damping (likewise)", low=0.0, high=450.0)
     backlash: float = param(
         0.0087, "rad", "half the free play after the shoulder motor (0.0087 rad = 0.5°)", low=0.0, high=0.05
     )

@@ -150,7 +150,7 @@ class CloudProxyParams:
     gives them (k0, µ0 and R2 - R1), else chosen for a 160 x 120 ToF cloud at 0.5-1 m
     (points 3-7 mm apart)."""
 
-    stiffness: float = param(2000.0, "N/m", "spring k between proxy and HIP, eq. (12)", low=0.0, high=1e6)
+    stiffness: float = param(2000.0, "N/m", "spring k between proxy and HIP, eq. (12)", low=1.0, high=1e6)
     friction: float = param(
         0.15, "-", "friction coefficient µ; the cone's half-angle is atan(µ)", low=0.0, high=10.0
     )

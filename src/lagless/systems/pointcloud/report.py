@@ -84,10 +84,12 @@ def stable_model_mask(
 
 
 def _delay_shift(values: np.ndarray, ticks: int) -> np.ndarray:
-    """``values`` moved ``ticks`` later (the first samples repeat the first value)."""
-    if ticks <= 0:
+    """``values`` moved ``ticks`` later (the first samples repeat the first value; all of
+    them when the run is shorter than the shift)."""
+    if ticks <= 0 or not len(values):
         return values
-    return np.concatenate((np.repeat(values[:1], ticks, axis=0), values[:-ticks]))
+    ticks = min(ticks, len(values))
+    return np.concatenate((np.repeat(values[:1], ticks, axis=0), values[: len(values) - ticks]))
 
 
 def xu_local_metrics(config: XuConfig, series: Series) -> dict[str, MetricValue]:
@@ -128,7 +130,9 @@ def xu_remote_metrics(config: XuConfig, series: Series) -> dict[str, MetricValue
     per_tick = np.diff(sent, prepend=sent[:1])
     contact_time = float(np.count_nonzero(slave_contact) * TICK)
     contact_rate = float(per_tick[slave_contact].sum() / contact_time) if contact_time > 0 else 0.0
-    series["backward_packet_rate"] = np.convolve(per_tick, np.ones(1000), mode="same")  # per second
+    # packets in the second around each sample [1/s] (the window cut to the run's length)
+    window = np.ones(min(1000, max(len(per_tick), 1)))
+    series["backward_packet_rate"] = np.convolve(per_tick, window, mode="same")[: len(per_tick)]
     # Each geometry frame is one step of the bytes sent so far (at most one frame a tick).
     total = series["geometry_bytes"].ravel()
     sizes = np.diff(total, prepend=0.0)

@@ -58,7 +58,7 @@ class ToFParams:
     look_y: float = param(0.15, "-", "optical axis, world y component", low=-1.0, high=1.0)
     look_z: float = param(-0.26, "-", "optical axis, world z component", low=-1.0, high=1.0)
     mount_site: str = param("tof_mount", "-", "the robot's site the camera's optical centre sits at")
-    min_range: float = param(0.1, "m", "nearest valid depth", low=0.0, high=10.0)
+    min_range: float = param(0.1, "m", "nearest valid depth", low=0.01, high=10.0)
     max_range: float = param(5.0, "m", "farthest valid depth", low=0.1, high=50.0)
     noise_std: float = param(0.0015, "m", "range noise at zero distance, face-on (std)", low=0.0, high=0.1)
     noise_quadratic: float = param(0.01, "1/m", "range noise growth with distance squared", low=0.0, high=1.0)

@@ -49,12 +49,17 @@ class BookPlankParams:
     plank_stiffness: float = param(
         870.0, "N/m", "contact stiffness of the plank on its foam", low=10.0, high=1e5
     )
-    book_damping: float = param(10.0, "N·s/m", "contact damping of the book", low=0.0, high=1e3)
-    plank_damping: float = param(10.0, "N·s/m", "contact damping of the plank", low=0.0, high=1e3)
+    # damping at most what the 0.5 kg tool allows at a 1 ms step (566 N·s/m; checked at build)
+    book_damping: float = param(10.0, "N·s/m", "contact damping of the book", low=0.0, high=500.0)
+    plank_damping: float = param(10.0, "N·s/m", "contact damping of the plank", low=0.0, high=500.0)
     book_friction: float = param(0.11, "-", "friction coefficient of tool on book", low=0.0, high=2.0)
     plank_friction: float = param(0.21, "-", "friction coefficient of tool on plank", low=0.0, high=2.0)
     plank_slope: float = param(
-        0.1396, "rad", "downward slope of the plank away from the book (8°)", low=0.0, high=0.5
+        0.1396,
+        "rad",
+        "downward slope of the plank away from the book (8°; at 0.15 its far foam is 1 mm tall)",
+        low=0.0,
+        high=0.15,
     )
     tool_radius: float = param(0.01, "m", "radius of the tool sphere", low=0.002, high=0.03)
     tool_mass: float = param(0.5, "kg", "moving mass of the stage and tool", low=0.01, high=20.0)

@@ -116,7 +116,9 @@ def _usable(reading: FiducialReading | None, last_t: float) -> bool:
 class ButterworthParams:
     """The finite-difference + Butterworth velocity estimator (Sec. III-C.5)."""
 
-    cutoff: float = param(0.75, "Hz", "cut-off (-3 dB) of the first-order Butterworth low-pass", low=0.01)
+    cutoff: float = param(
+        0.75, "Hz", "cut-off (-3 dB) of the first-order Butterworth low-pass", low=0.01, high=100.0
+    )
     max_gap: float = param(
         1.0, "s", "a longer gap between readings restarts the estimator", low=0.01, high=60.0
     )

@@ -222,8 +222,9 @@ def _figures(what: str) -> tuple[FigureSpec | XYFigure, ...]:
 
 
 def _later(values: np.ndarray, shift: float) -> np.ndarray:
-    """``values`` (sampled every 2 ms) drawn ``shift`` [s] later, NaN before."""
-    k = round(shift / CONTROL_STEP)
+    """``values`` (sampled every 2 ms) drawn ``shift`` [s] later, NaN before (all of them when
+    the run is shorter than the shift)."""
+    k = min(round(shift / CONTROL_STEP), len(values))
     out = np.full_like(values, math.nan)
     out[k:] = values[: len(values) - k]
     return out
@@ -343,6 +344,9 @@ def pooled_prediction_rmse(
 def _on_grid(
     sample_time: np.ndarray, position: np.ndarray, target: np.ndarray, times: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A replayed trace picked at the recorded samples' times (both on the 2 ms grid)."""
+    """A replayed trace picked at the recorded samples' times (both on the 2 ms grid; NaN
+    where the trace has no sample)."""
+    if not len(sample_time):
+        return np.full((len(times), 2), math.nan), np.full(len(times), math.nan)
     index = np.clip(np.round(times / CONTROL_STEP).astype(int), 0, len(sample_time) - 1)
     return position[index], target[index]

@@ -195,13 +195,15 @@ class PodWorldParams:
         2, "ticks", "period of the robot's servo loop (500 Hz, Sec. III-C)", low=1, high=100
     )
     # the end effectors' contacts
+    # stiffness and damping at most what the effector's mass allows at a 1 ms step (checked
+    # at build: about 1.78e5 N/m and 178 N·s/m with the gripper, 9.05e4 and 90.5 with the pad)
     gripper_stiffness: float = param(
-        5000.0, "N/m", "contact stiffness of the gripper plate", low=10.0, high=1e6
+        5000.0, "N/m", "contact stiffness of the gripper plate", low=10.0, high=1.7e5
     )
-    gripper_damping: float = param(8.0, "N·s/m", "contact damping of the gripper plate", low=0.0, high=1e4)
+    gripper_damping: float = param(8.0, "N·s/m", "contact damping of the gripper plate", low=0.0, high=170.0)
     gripper_friction: float = param(0.3, "-", "friction coefficient, pod on gripper plate", low=0.0, high=2.0)
-    pad_stiffness: float = param(2000.0, "N/m", "contact stiffness of the foam pad", low=10.0, high=1e6)
-    pad_damping: float = param(4.0, "N·s/m", "contact damping of the foam pad", low=0.0, high=1e4)
+    pad_stiffness: float = param(2000.0, "N/m", "contact stiffness of the foam pad", low=10.0, high=9e4)
+    pad_damping: float = param(4.0, "N·s/m", "contact damping of the foam pad", low=0.0, high=90.0)
     pad_friction: float = param(0.6, "-", "friction coefficient, pod on foam pad", low=0.0, high=2.0)
     # the gripper's catch envelope, Sec. III-C.4 and IV-A
     catch_speed_min: float = param(
