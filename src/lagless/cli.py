@@ -1,7 +1,8 @@
-"""The ``lagless`` command line: list, params, run, demo, bench, reproduce.
+"""The ``lagless`` command line: list, params, run, demo, bench, reproduce, merge, serve.
 
 Every error from bad input ends the program with exit status 2 and one line on stderr,
-``lagless: error: ...``, and no traceback. On a terminal tables are boxed; into a pipe or
+``lagless: error: ...``, and no traceback; a live side whose run ended but whose result
+failed keeps its recording and exits with status 3. On a terminal tables are boxed; into a pipe or
 a file they are plain TAB-separated lines (:mod:`lagless.tables`), and no line is wrapped.
 """
 
@@ -18,7 +19,7 @@ from rich.console import Console
 from rich.table import Table
 
 from lagless.config import apply_overrides, describe
-from lagless.errors import ConfigError, LaglessError
+from lagless.errors import ConfigError, LaglessError, ResultError
 from lagless.progress import progress_bar
 from lagless.results import RunResult, check_writable, jsonable
 from lagless.scenarios import get_scenario, scenarios
@@ -311,6 +312,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             from lagless.live.cli import serve_command as _cmd_serve
 
             _cmd_serve(args)
+    except ResultError as exc:  # the run ran: its recording is kept, its result is not there
+        print(f"lagless: error: {exc}", file=sys.stderr)
+        return 3
     except LaglessError as exc:
         print(f"lagless: error: {exc}", file=sys.stderr)
         return 2

@@ -4,7 +4,7 @@ Every error raised on purpose by lagless derives from :class:`LaglessError`, and
 the builtin exception it means, so callers may catch either.
 """
 
-__all__ = ["ConfigError", "DecodeError", "LaglessError", "LinkError", "RateError"]
+__all__ = ["ConfigError", "DecodeError", "LaglessError", "LinkError", "RateError", "ResultError"]
 
 
 class LaglessError(Exception):
@@ -25,3 +25,8 @@ class DecodeError(LaglessError, ValueError):
 
 class LinkError(LaglessError, RuntimeError):
     """A link was used wrongly (for example, sending on a closed link)."""
+
+
+class ResultError(LaglessError, RuntimeError):
+    """A run ended, but its result could not be computed or written; what it recorded was
+    kept (the command line exits with status 3)."""

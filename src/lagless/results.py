@@ -180,6 +180,21 @@ def narrowed(
     return kept_units, tuple(kept_figures), {k: v for k, v in kept_topics.items() if v}
 
 
+def keep_recording(
+    out: Path, time: np.ndarray, series: dict[str, np.ndarray], config: dict[str, Any], error: str
+) -> list[Path]:
+    """What a run recorded, kept in ``out`` when its result could not be made: the sample
+    times [s] and every series (``series.npz``, NumPy's format: ``time`` and one array per
+    series), the run's config (``config.json``) and the error (``error.txt``)."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "series.npz", out / "config.json", out / "error.txt"]
+    arrays: dict[str, Any] = {"time": time, **series}
+    np.savez(paths[0], **arrays)
+    paths[1].write_text(json.dumps(jsonable(config), indent=2) + "\n")
+    paths[2].write_text(error)
+    return paths
+
+
 def check_writable(out: Path) -> None:
     """Make the output folder ``out`` and check that it takes a file, before a run: a
     :class:`~lagless.errors.ConfigError` line naming ``--out`` if not."""

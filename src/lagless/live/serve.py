@@ -27,6 +27,7 @@ import gc
 import math
 import sys
 import threading
+import traceback
 from collections.abc import Callable
 from typing import Any, Protocol
 
@@ -34,7 +35,7 @@ import numpy as np
 
 from lagless.clock import TICK, RunTiming, Scheduler, ticks_for
 from lagless.config import as_dict
-from lagless.errors import LinkError
+from lagless.errors import LinkError, ResultError
 from lagless.link import ChannelConfig, ChannelStats
 from lagless.live.local_process import LocalLoop
 from lagless.live.loop_link import LoopEndpoint, LoopPipe, freshness_limit
@@ -47,7 +48,7 @@ from lagless.live.status import StatusLine
 from lagless.live.stop import stop_on_signals
 from lagless.metrics import link_metrics
 from lagless.priority import loop_priority
-from lagless.results import MetricValue, RunResult, check_writable
+from lagless.results import MetricValue, RunResult, check_writable, keep_recording
 from lagless.run import record_site
 
 __all__ = ["SideLoop", "inbound_channel", "live_metrics", "serve", "side_result"]
@@ -189,15 +190,45 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
             pipe.close()
         # Still under the stop handlers: a stop request now does not cut the outputs short.
         t, series = recorder.result()
-        result = side_result(
-            entry, options, loop, t, series, timing, session, paced.meter.start_late, priority
-        )
         late = 1e3 * paced.meter.start_late
         log(f"{name}: {'stopped' if stopped else 'done'}: {_summary(timing)}; started {late:.3f} ms late")
+
+        def make() -> RunResult:
+            return side_result(
+                entry, options, loop, t, series, timing, session, paced.meter.start_late, priority
+            )
+
+        result = finish_side(options, make, t, series, log)
+    return result
+
+
+def finish_side(
+    options: ServeOptions,
+    make: Callable[[], RunResult],
+    t: np.ndarray,
+    series: dict[str, np.ndarray],
+    log: Log = _stderr,
+) -> RunResult:
+    """The side's result, from ``make``, written to ``--out`` if asked. If making or writing it
+    fails, the recorded series, the config and ``error.txt`` are kept in ``--out``
+    (:func:`~lagless.results.keep_recording`) and :class:`~lagless.errors.ResultError` says
+    so in one line."""
+    name = f"lagless serve {options.side}"
+    try:
+        result = make()
         if options.out is not None:
             paths = result.save(options.out)
             log(f"{name}: wrote {', '.join(str(p) for p in paths.values())}")
-    return result
+        return result
+    except Exception as exc:
+        where = "nowhere (no --out)"
+        if options.out is not None:
+            config = {**options.agreed(), "scenario": options.scenario, "side": options.side}
+            kept = keep_recording(options.out, t, series, config, traceback.format_exc())
+            where = ", ".join(str(p) for p in kept)
+        raise ResultError(
+            f"{name}: the run ended but its result failed ({type(exc).__name__}: {exc}); kept: {where}"
+        ) from exc
 
 
 def _summary(timing: RunTiming) -> str:
