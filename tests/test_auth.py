@@ -44,7 +44,7 @@ NONCE_R = b"R" * 16 + bytes(range(16))
 CONTEXT = b"lagless test"
 KEYS = derive_session_keys(PSK, NONCE_L, NONCE_R, CONTEXT)
 COMMAND = OperatorCommand((0.01, 0.02, 0.03), (0.1, 0.2, 0.3), (1.0, 2.0, 3.0))
-SEALED_SIZE = 97 + TAG_SIZE
+SEALED_SIZE = 4 + 97 + TAG_SIZE  # the clear counter, the packet, the tag (ChaCha20-Poly1305)
 
 
 def _opener(key: bytes = KEYS.forward, **kw: Any) -> PacketOpener:
@@ -117,21 +117,25 @@ def test_impaired_link_delivers_each_packet_once_and_accepts_reordering() -> Non
 
 def test_window_accepts_any_order_within_it() -> None:
     packets = _sealed(range(200))
+    inner = [encode(COMMAND, s, 0.0) for s in range(200)]
     order = list(range(200))
     random.Random(0).shuffle(order)
     opener = _opener(window=256)
-    assert all(opener.open(packets[i], 0.0) == packets[i][:-TAG_SIZE] for i in order)
+    assert all(opener.open(packets[i], 0.0) == inner[i] for i in order)
     _only(opener.stats, accepted=200)
 
 
 def test_tag_size_32_round_trip_and_mismatch_is_forged() -> None:
     packet = encode(COMMAND, 0, 0.0)
-    sealed = PacketSealer(KEYS.forward, tag_size=32).seal(packet)
+    hmac_only = {"cipher": "hmac-sha256"}  # the authentication-only baseline: its tag can be longer
+    sealed = PacketSealer(KEYS.forward, tag_size=32, **hmac_only).seal(packet)
     assert len(sealed) == len(packet) + 32
-    assert PacketOpener(KEYS.forward, max_age=1.0, tag_size=32).open(sealed, 0.0) == packet
-    opener = PacketOpener(KEYS.forward, max_age=1.0)  # 16-byte tags
+    assert PacketOpener(KEYS.forward, max_age=1.0, tag_size=32, **hmac_only).open(sealed, 0.0) == packet
+    opener = PacketOpener(KEYS.forward, max_age=1.0, **hmac_only)  # 16-byte tags
     assert opener.open(sealed, 0.0) is None
     _only(opener.stats, forged=1)
+    with pytest.raises(ConfigError, match="tag is 16 bytes"):
+        PacketSealer(KEYS.forward, tag_size=32)  # Poly1305's tag has one size
 
 
 def test_clock_offset_shifts_the_freshness_check() -> None:
@@ -202,7 +206,7 @@ def test_every_prefix_is_rejected() -> None:
     opener = _opener()
     for k in range(len(sealed)):
         assert opener.open(sealed[:k], 0.0) is None
-    short = OVERHEAD + TAG_SIZE  # shorter than this cannot hold an empty packet and its tag
+    short = OVERHEAD + PacketSealer(KEYS.forward).tag_size  # cannot hold an empty packet and its seal
     _only(opener.stats, truncated=short, forged=len(sealed) - short)
     assert opener.open(sealed + b"\0", 0.0) is None  # one byte too many
     assert opener.stats.forged == len(sealed) - short + 1
@@ -542,9 +546,50 @@ def test_decode_of_an_opened_packet_is_the_original() -> None:
 
 def test_bench_rows_and_table() -> None:
     rows = auth_rows(200)
-    assert rows["packet_bytes"] == 97 and rows["sealed_bytes"] == SEALED_SIZE
-    for name in ("seal", "open"):
-        assert rows[name]["p50_us"] > 0 and rows[name]["p99_us"] >= rows[name]["p50_us"]
+    ciphers = rows["ciphers"]
+    assert rows["packet_bytes"] == 97 and ciphers["chacha20-poly1305"]["sealed_bytes"] == SEALED_SIZE
+    assert ciphers["hmac-sha256"]["sealed_bytes"] == 97 + TAG_SIZE
+    for cipher in ciphers.values():
+        for name in ("seal", "open"):
+            assert cipher[name]["p50_us"] > 0 and cipher[name]["p99_us"] >= cipher[name]["p50_us"]
     out = io.StringIO()
     print_auth(Console(file=out, width=120), rows)
     assert "seal" in out.getvalue() and "open" in out.getvalue()
+
+
+# -- secrecy ---------------------------------------------------------------------------------
+
+
+def test_a_sealed_packet_shows_nothing_but_its_counter_and_size() -> None:
+    """ChaCha20-Poly1305: no byte of the packet's header or payload is in the sealed bytes (its
+    type, send time and values hidden), the sequence number is the clear counter, and the
+    same packet sealed under the other direction's key differs everywhere after it."""
+    packet = encode(COMMAND, 7, 12.5)
+    sealed = PacketSealer(KEYS.forward).seal(packet)
+    assert len(sealed) == 4 + len(packet) + TAG_SIZE and sealed[:4] == (7).to_bytes(4, "little")
+    body = sealed[4:]
+    assert packet[:2] not in body and COMMAND.payload()[:8] not in body and packet not in sealed
+    with pytest.raises(Exception):  # noqa: B017 - not a packet to anyone without the key
+        decode(sealed)
+    other = PacketSealer(KEYS.backward).seal(packet)
+    assert other[:4] == sealed[:4] and sum(a == b for a, b in zip(other[4:], body, strict=True)) < 10
+    assert _opener().open(other, 13.0) is None  # a reflected packet: the other key's
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 4 + 97 + TAG_SIZE - 1), st.integers(1, 255))
+def test_any_flipped_bit_of_a_sealed_packet_is_forged(position: int, flip: int) -> None:
+    (sealed,) = _sealed([5])
+    tampered = bytearray(sealed)
+    tampered[position] ^= flip
+    opener = _opener()
+    assert opener.open(bytes(tampered), 0.0) is None
+    _only(opener.stats, forged=1)
+
+
+def test_the_authentication_only_baseline_still_round_trips() -> None:
+    link = SimulatedLink.symmetric(0.0, np.random.default_rng(0))
+    local, remote = _pair(link, cipher="hmac-sha256")  # type: ignore[arg-type]
+    assert local.send(COMMAND, 0.0) == 97 + TAG_SIZE
+    (got,) = remote.receive(0.001)
+    assert got.message == COMMAND and got.size == 97 + TAG_SIZE

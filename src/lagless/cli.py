@@ -243,15 +243,18 @@ def _cmd_demo(console: Console, out: Path) -> None:
 
 
 def _cmd_bench_live(console: Console, seconds: float, as_json: bool) -> None:
+    from lagless.bench.auth import auth_rows, print_auth
     from lagless.bench.live import live_rows, print_live
 
     if seconds < 1:
         raise ConfigError(f"--live-seconds must be >= 1, got {seconds:g}")
     rows = live_rows(seconds)
+    rows["packet_seal"] = auth_rows(20000)  # what each live packet's seal and open cost
     if as_json:
         print(json.dumps(rows, indent=2))
     else:
         print_live(console, rows)
+        print_auth(console, rows["packet_seal"])
 
 
 def _cmd_merge(console: Console, folders: list[Path], out: Path | None, as_json: bool) -> None:

@@ -1,20 +1,31 @@
-"""Authentication and integrity of every packet: a keyed tag, a replay window, a freshness check.
+"""Secrecy, authentication and integrity of every packet: an AEAD seal, a replay window, a
+freshness check.
 
-A sealed packet is a :mod:`lagless.messages` packet (header, payload, CRC-32) followed by a
-tag::
+A :mod:`lagless.messages` packet (header, payload, CRC-32) is sealed with one of two
+ciphers (:data:`CIPHERS`):
 
-    sealed = packet || HMAC-SHA256(direction key, packet)[:tag_size]
+* ``chacha20-poly1305`` (the default): the whole packet encrypted and authenticated with
+  ChaCha20-Poly1305 (RFC 8439, from the ``cryptography`` package), under the direction's
+  key, the 96-bit nonce the packet's sequence number (which never repeats under one key)::
 
-The tag covers the whole packet, header included, so the sequence number and the send time
-that the replay and freshness checks read are authenticated. The default tag is 16 bytes
-(HMAC-SHA256 truncated to 128 bits, as RFC 2104 sec. 5 and NIST SP 800-107 allow): a forged
-packet passes with probability 2^-128 per try, the same bound as an AES-GCM tag, for 16
-bytes a packet instead of 32 (at 1 kHz, 128 kbit/s less per direction).
+      sealed = seq (4 bytes, clear) || ChaCha20-Poly1305(key, nonce = 0^8 || seq, packet, aad = seq)
+
+  A peer without the key learns the packet's size, its time and the sequence number (a
+  counter), nothing else: not the message type, the send time or any value.
+* ``hmac-sha256`` (authentication only, the baseline, readable by anyone on the path)::
+
+      sealed = packet || HMAC-SHA256(direction key, packet)[:tag_size]
+
+Either tag covers the whole packet, header included, so the sequence number and the send
+time that the replay and freshness checks read are authenticated. Tags are 16 bytes
+(Poly1305's; HMAC-SHA256 truncated to 128 bits, as RFC 2104 sec. 5 and NIST SP 800-107
+allow): a forged packet passes with probability about 2^-128 per try.
 
 :class:`PacketOpener` checks, in this order, each rejection counted in :class:`AuthStats`:
 
-1. length: shorter than a header, a CRC and a tag → ``truncated``;
-2. tag, in constant time (:func:`hmac.compare_digest`), before any byte is parsed → ``forged``;
+1. length: shorter than a header, a CRC and a tag (and the clear counter) → ``truncated``;
+2. tag, in constant time (:func:`hmac.compare_digest`, or the AEAD's own check while it
+   decrypts), before any byte is parsed → ``forged``;
 3. sequence number against a sliding bitmap window (as IPsec's, RFC 4303 sec. 3.4.3): seen
    already, or older than the window → ``replayed``;
 4. send time against the receiver's clock: older than ``max_age`` or further than
@@ -38,6 +49,9 @@ import hmac
 import math
 from dataclasses import dataclass
 
+from cryptography.exceptions import InvalidTag
+from cryptography.hazmat.primitives.ciphers.aead import ChaCha20Poly1305
+
 from lagless.errors import ConfigError, DecodeError, LinkError
 from lagless.link.keys import (
     KEY_SIZE,
@@ -59,6 +73,8 @@ from lagless.link.stats import ChannelStats
 from lagless.messages import OVERHEAD, Message, Packet, decode, encode, peek_header
 
 __all__ = [
+    "CIPHERS",
+    "DEFAULT_CIPHER",
     "DEFAULT_WINDOW",
     "KEY_SIZE",
     "MIN_KEY_SIZE",
@@ -80,7 +96,11 @@ __all__ = [
 ]
 
 TAG_SIZE = 16
-"""The default tag size [bytes]: HMAC-SHA256 truncated to 128 bits."""
+"""The default tag size [bytes]: Poly1305's, and HMAC-SHA256 truncated to 128 bits."""
+CIPHERS = ("chacha20-poly1305", "hmac-sha256")
+"""The seals: encrypted and authenticated, or authenticated only (the baseline)."""
+DEFAULT_CIPHER = "chacha20-poly1305"
+_COUNTER = 4  # the clear sequence number before an AEAD-sealed packet [bytes]
 DEFAULT_WINDOW = 1024
 """The default replay window [packets]: about 1 s of reordering at 1 kHz."""
 
@@ -116,35 +136,52 @@ class _HmacSha256:
         return "_HmacSha256(<key hidden>)"
 
 
-def _tag_size(tag_size: object) -> int:
+def _tag_size(tag_size: object, cipher: str) -> int:
+    if cipher not in CIPHERS:
+        raise ConfigError(f"cipher must be one of {', '.join(CIPHERS)}, got {cipher!r}")
     if not (isinstance(tag_size, int) and not isinstance(tag_size, bool) and 16 <= tag_size <= 32):
         raise ConfigError(f"tag_size must be an integer in 16..32 bytes, got {tag_size!r}")
+    if cipher != "hmac-sha256" and tag_size != TAG_SIZE:
+        raise ConfigError(f"{cipher}'s tag is {TAG_SIZE} bytes, got tag_size={tag_size!r}")
     return tag_size
 
 
+def _nonce(counter: bytes) -> bytes:
+    """The 96-bit AEAD nonce of a packet: its 4-byte sequence number, zero-padded."""
+    return bytes(8) + counter
+
+
+def _aead(key: bytes) -> ChaCha20Poly1305:
+    k = as_key(key, "key")
+    return ChaCha20Poly1305(hashlib.sha256(b"lagless aead" + k).digest() if len(k) != 32 else k)
+
+
 class PacketSealer:
-    """Appends a tag to each outgoing packet.
+    """Seals each outgoing packet (see the module notes).
 
     key: this direction's session key (at least 32 bytes)
-    tag_size: bytes of HMAC-SHA256 kept, 16 (default) to 32; the opener must use the same
+    tag_size: bytes of the tag: 16 (default); with ``hmac-sha256``, 16 to 32 bytes of it kept
+    cipher: one of :data:`CIPHERS` (default ``chacha20-poly1305``); the opener must use the same
 
     The sealer refuses a packet whose sequence number does not exceed the last one sealed
     (:class:`~lagless.errors.LinkError`): the sequence number is the replay counter, so it must
     never repeat under one key; after 2^32 packets (49.7 days at 1 kHz) a new handshake is needed.
     """
 
-    __slots__ = ("_last_seq", "_mac", "_tag_size", "sealed")
+    __slots__ = ("_aead", "_last_seq", "_mac", "_tag_size", "cipher", "sealed")
 
-    def __init__(self, key: bytes, *, tag_size: int = TAG_SIZE) -> None:
-        self._mac = _HmacSha256(as_key(key, "key"))
-        self._tag_size = _tag_size(tag_size)
+    def __init__(self, key: bytes, *, tag_size: int = TAG_SIZE, cipher: str = DEFAULT_CIPHER) -> None:
+        self._tag_size = _tag_size(tag_size, cipher)
+        self.cipher = cipher
+        self._mac = _HmacSha256(as_key(key, "key")) if cipher == "hmac-sha256" else None
+        self._aead = _aead(key) if cipher == "chacha20-poly1305" else None
         self._last_seq = -1
         self.sealed = 0
 
     @property
     def tag_size(self) -> int:
-        """Bytes the sealer adds to each packet."""
-        return self._tag_size
+        """Bytes the sealer adds to each packet (the clear counter included)."""
+        return self._tag_size + (_COUNTER if self._aead is not None else 0)
 
     def seal(self, packet: bytes) -> bytes:
         """``packet`` (a :func:`lagless.messages.encode` packet) with its tag appended."""
@@ -158,10 +195,17 @@ class PacketSealer:
             )
         self._last_seq = seq
         self.sealed += 1
+        if self._aead is not None:
+            counter = seq.to_bytes(_COUNTER, "little")
+            return counter + self._aead.encrypt(_nonce(counter), packet, counter)
+        assert self._mac is not None
         return packet + self._mac.digest(packet)[: self._tag_size]
 
     def __repr__(self) -> str:
-        return f"PacketSealer(key=<hidden>, tag_size={self._tag_size}, sealed={self.sealed})"
+        return (
+            f"PacketSealer(key=<hidden>, cipher={self.cipher}, tag_size={self._tag_size}, "
+            f"sealed={self.sealed})"
+        )
 
 
 @dataclass(slots=True)
@@ -259,7 +303,7 @@ class PacketOpener:
     window: the replay window [packets] (default 1024)
     clock_offset: the sender's clock minus the receiver's clock [s], as the handshake measured
         it; settable at any time (default 0: one clock)
-    tag_size: as the sealer's [bytes]
+    tag_size, cipher: as the sealer's
 
     A send time ``s`` on the sender's clock is ``s - clock_offset`` on the receiver's, so a
     packet opened at ``now`` is ``age = now + clock_offset - s`` old; it is accepted when
@@ -267,6 +311,7 @@ class PacketOpener:
     """
 
     __slots__ = (
+        "_aead",
         "_clock_offset",
         "_mac",
         "_max_age",
@@ -274,6 +319,7 @@ class PacketOpener:
         "_min_size",
         "_tag_size",
         "_window",
+        "cipher",
         "stats",
     )
 
@@ -286,10 +332,13 @@ class PacketOpener:
         window: int = DEFAULT_WINDOW,
         clock_offset: float = 0.0,
         tag_size: int = TAG_SIZE,
+        cipher: str = DEFAULT_CIPHER,
     ) -> None:
-        self._mac = _HmacSha256(as_key(key, "key"))
-        self._tag_size = _tag_size(tag_size)
-        self._min_size = OVERHEAD + self._tag_size
+        self._tag_size = _tag_size(tag_size, cipher)
+        self.cipher = cipher
+        self._mac = _HmacSha256(as_key(key, "key")) if cipher == "hmac-sha256" else None
+        self._aead = _aead(key) if cipher == "chacha20-poly1305" else None
+        self._min_size = OVERHEAD + self._tag_size + (_COUNTER if self._aead is not None else 0)
         self._max_age = _seconds(max_age, "max_age", ">0")
         self._max_future = _seconds(max_future, "max_future", ">=0")
         self._clock_offset = _seconds(clock_offset, "clock_offset", "")
@@ -319,13 +368,26 @@ class PacketOpener:
         if n < self._min_size:
             st.truncated += 1
             return None
-        end = n - self._tag_size
-        packet = bytes(data[:end])
-        if not hmac.compare_digest(self._mac.digest(packet)[: self._tag_size], data[end:]):
-            st.forged += 1
-            return None
+        if self._aead is not None:
+            counter = bytes(data[:_COUNTER])
+            try:
+                packet = self._aead.decrypt(_nonce(counter), bytes(data[_COUNTER:]), counter)
+            except InvalidTag:
+                st.forged += 1
+                return None
+            seq, send_time = peek_header(packet)
+            if seq != int.from_bytes(counter, "little"):  # the sender sealed it so: never
+                st.forged += 1
+                return None
+        else:
+            assert self._mac is not None
+            end = n - self._tag_size
+            packet = bytes(data[:end])
+            if not hmac.compare_digest(self._mac.digest(packet)[: self._tag_size], data[end:]):
+                st.forged += 1
+                return None
+            seq, send_time = peek_header(packet)
         # Authenticated from here on: the header is the sender's own.
-        seq, send_time = peek_header(packet)
         window = self._window
         if not window.check(seq):
             st.replayed += 1
@@ -341,7 +403,8 @@ class PacketOpener:
     def __repr__(self) -> str:
         return (
             f"PacketOpener(key=<hidden>, max_age={self._max_age!r}, max_future={self._max_future!r}, "
-            f"window={self._window.size}, clock_offset={self._clock_offset!r}, tag_size={self._tag_size})"
+            f"window={self._window.size}, clock_offset={self._clock_offset!r}, cipher={self.cipher}, "
+            f"tag_size={self._tag_size})"
         )
 
 
@@ -395,6 +458,7 @@ class AuthenticatedEndpoint:
         window: int = DEFAULT_WINDOW,
         clock_offset: float = 0.0,
         tag_size: int = TAG_SIZE,
+        cipher: str = DEFAULT_CIPHER,
     ) -> AuthenticatedEndpoint:
         """The endpoint of ``side`` ("local" or "remote"), sealing and opening with its keys of
         ``keys``; the other arguments are :class:`PacketOpener`'s."""
@@ -406,8 +470,9 @@ class AuthenticatedEndpoint:
             window=window,
             clock_offset=clock_offset,
             tag_size=tag_size,
+            cipher=cipher,
         )
-        return cls(inner, PacketSealer(send_key, tag_size=tag_size), opener)
+        return cls(inner, PacketSealer(send_key, tag_size=tag_size, cipher=cipher), opener)
 
     @property
     def next_seq(self) -> int:
