@@ -29,6 +29,7 @@ from lagless.link.auth import (
     SecretBytes,
     SessionKeys,
     _HmacSha256,
+    clear_send_time,
     derive_session_key,
     derive_session_keys,
     hkdf_sha256,
@@ -44,7 +45,7 @@ NONCE_R = b"R" * 16 + bytes(range(16))
 CONTEXT = b"lagless test"
 KEYS = derive_session_keys(PSK, NONCE_L, NONCE_R, CONTEXT)
 COMMAND = OperatorCommand((0.01, 0.02, 0.03), (0.1, 0.2, 0.3), (1.0, 2.0, 3.0))
-SEALED_SIZE = 4 + 97 + TAG_SIZE  # the clear counter, the packet, the tag (ChaCha20-Poly1305)
+SEALED_SIZE = 12 + 97 + TAG_SIZE  # the clear prefix, the packet, the tag (ChaCha20-Poly1305)
 
 
 def _opener(key: bytes = KEYS.forward, **kw: Any) -> PacketOpener:
@@ -562,22 +563,23 @@ def test_bench_rows_and_table() -> None:
 
 def test_a_sealed_packet_shows_nothing_but_its_counter_and_size() -> None:
     """ChaCha20-Poly1305: no byte of the packet's header or payload is in the sealed bytes (its
-    type, send time and values hidden), the sequence number is the clear counter, and the
-    same packet sealed under the other direction's key differs everywhere after it."""
+    type and values hidden), the clear prefix is the counter and the send time (its timing),
+    and the same packet sealed under the other direction's key differs everywhere after it."""
     packet = encode(COMMAND, 7, 12.5)
     sealed = PacketSealer(KEYS.forward).seal(packet)
-    assert len(sealed) == 4 + len(packet) + TAG_SIZE and sealed[:4] == (7).to_bytes(4, "little")
-    body = sealed[4:]
+    assert len(sealed) == 12 + len(packet) + TAG_SIZE and sealed[:4] == (7).to_bytes(4, "little")
+    assert clear_send_time(sealed) == 12.5  # the timing, for the receiving end's emulation
+    body = sealed[12:]
     assert packet[:2] not in body and COMMAND.payload()[:8] not in body and packet not in sealed
     with pytest.raises(Exception):  # noqa: B017 - not a packet to anyone without the key
         decode(sealed)
     other = PacketSealer(KEYS.backward).seal(packet)
-    assert other[:4] == sealed[:4] and sum(a == b for a, b in zip(other[4:], body, strict=True)) < 10
+    assert other[:12] == sealed[:12] and sum(a == b for a, b in zip(other[12:], body, strict=True)) < 10
     assert _opener().open(other, 13.0) is None  # a reflected packet: the other key's
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.integers(0, 4 + 97 + TAG_SIZE - 1), st.integers(1, 255))
+@given(st.integers(0, 12 + 97 + TAG_SIZE - 1), st.integers(1, 255))
 def test_any_flipped_bit_of_a_sealed_packet_is_forged(position: int, flip: int) -> None:
     (sealed,) = _sealed([5])
     tampered = bytearray(sealed)

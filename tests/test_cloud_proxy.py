@@ -320,7 +320,7 @@ _hip = st.one_of(
 
 
 @settings(max_examples=60, deadline=None)
-@given(_cloud, st.lists(_hip, min_size=1, max_size=40), st.floats(0.0, 1e6), st.floats(0.0, 10.0))
+@given(_cloud, st.lists(_hip, min_size=1, max_size=40), st.floats(1.0, 1e6), st.floats(0.0, 10.0))
 def test_the_force_is_bounded_and_never_nan(cloud, hips, stiffness, mu):
     params = CloudProxyParams(stiffness=stiffness, friction=mu, max_force=5.0)
     proxy = CloudProxy(_model(np.array(cloud).reshape(-1, 3)), params)

@@ -66,6 +66,8 @@ def values(meta: dict[str, Any], default: Any) -> st.SearchStrategy[Any]:
     if meta["unit"] == "Hz" and "1000/n" in meta["help"]:  # a rate: a whole number of ticks
         n = st.integers(math.ceil(1000 / high - 1e-9), math.floor(1000 / low + 1e-9))
         return n.map(lambda ticks: 1000.0 / ticks)
+    if "a multiple of 2 ms" in meta["help"]:  # the space scenarios' delay: whole 2 ms samples
+        return st.integers(0, round(high / 0.002)).map(lambda k: round(k * 0.002, 3))
     if isinstance(default, int):
         return st.sampled_from([int(low), int(high)]) | st.integers(int(low), int(high))
     edges = st.sampled_from([low, high, default])
@@ -99,5 +101,6 @@ def test_a_valid_value_runs_to_the_end(name: str, data: st.DataObject) -> None:
         assert "\n" not in str(refused) and names_another(str(refused), pname, [p for p, _, _ in params])
         return
     for key, metric in result.metrics.items():
-        if isinstance(metric, float):
-            assert not math.isnan(metric), (pname, value, key)
+        for number in metric.values() if isinstance(metric, dict) else [metric]:
+            if isinstance(number, float):
+                assert not math.isnan(number), (pname, value, key)

@@ -4,10 +4,11 @@ simulated link, for the default ChaCha20-Poly1305 seal beside the HMAC-SHA256
 authentication-only baseline (and a plain link).
 
 The packet is an :class:`~lagless.messages.OperatorCommand`, 97 bytes (a 73-byte payload, a
-20-byte header and a 4-byte CRC), sealed into 117 bytes (a 4-byte clear counter and a 16-byte
-Poly1305 tag) or, authenticated only, 113 (a 16-byte tag). Each time is one
-call, :func:`~lagless.bench.timing.time_each` over ``calls`` distinct packets (sequence numbers
-must increase) after a warm-up of as many calls not counted; reported as p50 and p99 [µs].
+20-byte header and a 4-byte CRC), sealed into 125 bytes (a 12-byte clear prefix, the
+counter and the send time, and a 16-byte Poly1305 tag) or, authenticated only, 113 (a
+16-byte tag). Each time is one call, :func:`~lagless.bench.timing.time_each` over ``calls``
+distinct packets (sequence numbers must increase) after a warm-up of as many calls not
+counted; reported as p50 and p99 [µs].
 """
 
 from __future__ import annotations

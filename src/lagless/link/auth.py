@@ -6,12 +6,15 @@ ciphers (:data:`CIPHERS`):
 
 * ``chacha20-poly1305`` (the default): the whole packet encrypted and authenticated with
   ChaCha20-Poly1305 (RFC 8439, from the ``cryptography`` package), under the direction's
-  key, the 96-bit nonce the packet's sequence number (which never repeats under one key)::
+  key, the 96-bit nonce the packet's sequence number (which never repeats under one key),
+  after a clear prefix that the tag also covers::
 
-      sealed = seq (4 bytes, clear) || ChaCha20-Poly1305(key, nonce = 0^8 || seq, packet, aad = seq)
+      prefix = seq (4 bytes) || send time (8 bytes)
+      sealed = prefix || ChaCha20-Poly1305(key, nonce = 0^8 || seq, packet, aad = prefix)
 
-  A peer without the key learns the packet's size, its time and the sequence number (a
-  counter), nothing else: not the message type, the send time or any value.
+  A peer without the key learns the packet's size and timing (its send time, which the
+  receiving end's emulation reads before opening, :func:`clear_send_time`) and the
+  sequence number (a counter), nothing else: not the message type or any value.
 * ``hmac-sha256`` (authentication only, the baseline, readable by anyone on the path)::
 
       sealed = packet || HMAC-SHA256(direction key, packet)[:tag_size]
@@ -47,6 +50,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import math
+import struct
 from dataclasses import dataclass
 
 from cryptography.exceptions import InvalidTag
@@ -88,6 +92,7 @@ __all__ = [
     "ReplayWindow",
     "SecretBytes",
     "SessionKeys",
+    "clear_send_time",
     "derive_session_key",
     "derive_session_keys",
     "hkdf_sha256",
@@ -100,7 +105,8 @@ TAG_SIZE = 16
 CIPHERS = ("chacha20-poly1305", "hmac-sha256")
 """The seals: encrypted and authenticated, or authenticated only (the baseline)."""
 DEFAULT_CIPHER = "chacha20-poly1305"
-_COUNTER = 4  # the clear sequence number before an AEAD-sealed packet [bytes]
+_PREFIX = struct.Struct("<Id")  # the clear sequence number and send time of an AEAD seal
+_COUNTER = _PREFIX.size  # the clear prefix's size [bytes]
 DEFAULT_WINDOW = 1024
 """The default replay window [packets]: about 1 s of reordering at 1 kHz."""
 
@@ -146,9 +152,20 @@ def _tag_size(tag_size: object, cipher: str) -> int:
     return tag_size
 
 
-def _nonce(counter: bytes) -> bytes:
+def _nonce(prefix: bytes) -> bytes:
     """The 96-bit AEAD nonce of a packet: its 4-byte sequence number, zero-padded."""
-    return bytes(8) + counter
+    return bytes(8) + prefix[:4]
+
+
+def clear_send_time(sealed: bytes) -> float:
+    """The send time [s] in the clear prefix of a ChaCha20-Poly1305-sealed packet (not yet
+    authenticated: only for timing, such as holding a packet until its send time).
+
+    Raises :class:`~lagless.errors.DecodeError` for bytes too short to hold a prefix."""
+    if len(sealed) < _PREFIX.size:
+        raise DecodeError(f"{len(sealed)} bytes cannot hold a seal's {_PREFIX.size}-byte prefix")
+    send_time: float = _PREFIX.unpack_from(sealed)[1]
+    return send_time
 
 
 def _aead(key: bytes) -> ChaCha20Poly1305:
@@ -196,8 +213,8 @@ class PacketSealer:
         self._last_seq = seq
         self.sealed += 1
         if self._aead is not None:
-            counter = seq.to_bytes(_COUNTER, "little")
-            return counter + self._aead.encrypt(_nonce(counter), packet, counter)
+            prefix = _PREFIX.pack(seq, peek_header(packet)[1])
+            return prefix + self._aead.encrypt(_nonce(prefix), packet, prefix)
         assert self._mac is not None
         return packet + self._mac.digest(packet)[: self._tag_size]
 
@@ -369,14 +386,15 @@ class PacketOpener:
             st.truncated += 1
             return None
         if self._aead is not None:
-            counter = bytes(data[:_COUNTER])
+            prefix = bytes(data[:_COUNTER])
             try:
-                packet = self._aead.decrypt(_nonce(counter), bytes(data[_COUNTER:]), counter)
+                packet = self._aead.decrypt(_nonce(prefix), bytes(data[_COUNTER:]), prefix)
             except InvalidTag:
                 st.forged += 1
                 return None
             seq, send_time = peek_header(packet)
-            if seq != int.from_bytes(counter, "little"):  # the sender sealed it so: never
+            # a sender seals the header's own values in the prefix: nothing else passes the tag
+            if prefix != _PREFIX.pack(seq, send_time):
                 st.forged += 1
                 return None
         else:

@@ -29,11 +29,13 @@ included).
 from __future__ import annotations
 
 import heapq
+from collections.abc import Callable
 
 import numpy as np
 
 from lagless.errors import DecodeError, LinkError
 from lagless.link import AuthenticatedEndpoint, AuthStats, Channel, ChannelConfig, ChannelStats, PacketPipe
+from lagless.link.auth import clear_send_time
 from lagless.link.keys import SessionKeys
 from lagless.link.pipe import PipeEndpoint
 from lagless.messages import Message, Packet, peek_header
@@ -75,6 +77,9 @@ class LoopPipe:
         self._stats_out = ChannelStats()
         self._held: list[tuple[float, int, bytes]] = []  # (release time, order, packet)
         self._order = 0
+        self.send_time_of: Callable[[bytes], float] = lambda data: peek_header(data)[1]
+        """Reads an arriving packet's send time [s] (a plain header's by default; a sealed
+        packet's clear prefix once :meth:`LoopEndpoint.open` has keys)."""
 
     def send_bytes(self, data: bytes, t: float) -> None:
         """Send ``data`` at loop time ``t`` [s]."""
@@ -87,7 +92,7 @@ class LoopPipe:
         held = self._held
         for data in self.pipe.receive_bytes(self.start + t):
             try:
-                sent = peek_header(data)[1]
+                sent = self.send_time_of(data)
             except DecodeError:
                 sent = t
             release = min(sent, t + HOLD_LIMIT) if sent > t else t  # NaN: at once
@@ -135,6 +140,7 @@ class LoopEndpoint:
             self._inner = PipeEndpoint(self.pipe)
         else:
             self._inner = AuthenticatedEndpoint.for_side(self.pipe, keys, side, max_age=max_age)
+            self.pipe.send_time_of = clear_send_time
 
     @property
     def authenticated(self) -> bool:

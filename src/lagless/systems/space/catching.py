@@ -55,7 +55,9 @@ __all__ = ["CatchingConfig", "SpaceCatching", "draw_launch"]
 class CatchingConfig:
     """Parameters of ``catching`` (see ``lagless params catching``)."""
 
-    delay: float = param(1.0, "s", "round-trip delay T_d (Table I: 0, 0.5, 1, 2)", low=0.0, high=10.0)
+    delay: float = param(
+        1.0, "s", "round-trip delay T_d, a multiple of 2 ms (Table I: 0, 0.5, 1, 2)", low=0.0, high=10.0
+    )
     mode: str = param(
         "full", "-", "display: delayed (none), robot_only or full prediction", choices=DISPLAY_MODES
     )

@@ -63,7 +63,9 @@ CASES = ("push", "stop_push", "side_push")
 class ContactConfig:
     """Parameters of ``contact`` (see ``lagless params contact``)."""
 
-    delay: float = param(0.5, "s", "round-trip delay T_d (Sec. IV-B: 0.5 s)", low=0.0, high=10.0)
+    delay: float = param(
+        0.5, "s", "round-trip delay T_d, a multiple of 2 ms (Sec. IV-B: 0.5 s)", low=0.0, high=10.0
+    )
     case: str = param("push", "-", "push from rest (+y), stop and push back, side push (-x)", choices=CASES)
     trials: int = param(5, "-", "trials of the case (the paper: five)", low=1, high=1000)
     duration: float = param(

@@ -116,6 +116,8 @@ def local_model_error(
         truth = series["pod_true"]
         shown = series["pod_shown"][active][inside]
         when = when[inside]
+        if not when.size:  # in use only in the last forward delay: nothing to compare yet
+            continue
         true = np.column_stack((np.interp(when, time, truth[:, 0]), np.interp(when, time, truth[:, 1])))
         errors.append(shown - true)
     if not errors:
