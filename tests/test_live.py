@@ -307,7 +307,7 @@ def _simulated(name: str, settings: list[str]) -> dict[str, Any]:
 
     scenario = get_scenario(name)
     config = apply_overrides(scenario.default_config(), settings)
-    return dict(run_plan(scenario.plan(), config, seed=0).metrics)  # type: ignore[attr-defined]
+    return dict(run_plan(scenario.plan(), config, seed=0).metrics)
 
 
 @pytest.mark.usefixtures("zenoh_needed")
@@ -417,7 +417,7 @@ def test_every_other_scenario_runs_live(name: str) -> None:
         if key.endswith("_deg") or key in ("model_point", "prediction_time", "pod_predicted", "pod_delayed"):
             continue  # NaN where there is nothing to show yet
         assert np.isfinite(values[~np.isnan(values)]).all(), key
-    plan = get_scenario(name).plan()  # type: ignore[attr-defined]
+    plan = get_scenario(name).plan()
     assert set(plan.joint_metrics(config, dict(run.result.series))) <= set(live)
     if isinstance(sim[telling], float):
         assert within(live[telling], sim[telling], 0.10)

@@ -19,12 +19,7 @@ __all__ = ["LocalHalf", "Plan", "RemoteHalf", "get_servable", "servable"]
 def _plans() -> dict[str, Plan]:
     from lagless.scenarios import scenarios
 
-    plans: dict[str, Plan] = {}
-    for name, scenario in scenarios().items():
-        plan = getattr(scenario, "plan", None)
-        if plan is not None:
-            plans[name] = plan()
-    return plans
+    return {name: scenario.plan() for name, scenario in scenarios().items()}
 
 
 def servable() -> tuple[str, ...]:

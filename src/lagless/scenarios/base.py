@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from lagless.results import RunResult
+
+if TYPE_CHECKING:
+    from lagless.run import Plan
 
 __all__ = ["NONDETERMINISTIC_METRICS", "STANDARD_METRICS", "ProgressFn", "Scenario"]
 
@@ -39,6 +42,11 @@ class Scenario(Protocol):
 
     def default_config(self) -> Any:
         """The scenario's parameters at their defaults (a frozen dataclass)."""
+        ...
+
+    def plan(self) -> Plan:
+        """The scenario as a plan of two halves (:mod:`lagless.run`): what its simulated run
+        composes and what ``lagless serve`` builds one half of."""
         ...
 
     def run(
