@@ -6,13 +6,11 @@ delay and the seeded loss pattern, clean errors and closing."""
 from __future__ import annotations
 
 import json
-import shutil
 import socket
-import subprocess
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import pytest
@@ -360,48 +358,6 @@ def test_seeded_loss_gives_the_simulated_channels_pattern() -> None:
         assert (st.lost_random, st.lost_burst) == (ref.lost_random, ref.lost_burst)
 
 
-def test_tls_round_trip(tmp_path: Path) -> None:
-    openssl = shutil.which("openssl")
-    if openssl is None:
-        pytest.skip("openssl is needed to make test certificates")
-    ca_key, ca, key, csr, cert, ext = (
-        tmp_path / n for n in ("ca.key", "ca.pem", "srv.key", "srv.csr", "srv.pem", "ext.cnf")
-    )
-    ext.write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
-    ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
-    steps = [
-        ["req", "-x509", *ec, "-keyout", ca_key, "-out", ca, "-days", "1", "-subj", "/CN=lagless test CA"],
-        ["req", *ec, "-keyout", key, "-out", csr, "-subj", "/CN=localhost"],
-        ["x509", "-req", "-in", csr, "-CA", ca, "-CAkey", ca_key, "-CAcreateserial", "-out", cert,
-         "-days", "1", "-extfile", ext],
-    ]  # fmt: skip
-    for args in steps:
-        done = subprocess.run([openssl, *map(str, args)], capture_output=True, timeout=10, check=False)
-        if done.returncode != 0:
-            pytest.skip(f"openssl could not make test certificates: {done.stderr.decode()[-200:]}")
-    endpoint = f"tls/localhost:{free_port()}"
-    remote = ZenohPipe(
-        endpoint,
-        mode="listen",
-        side="remote",
-        session="tls",
-        tls=TlsConfig(certificate=cert, private_key=key),
-    )
-    with remote:
-        tls = TlsConfig(root_ca=ca)
-        with ZenohPipe(endpoint, mode="connect", side="local", session="tls", tls=tls) as local:
-            local.wait_for_peer(2.0)
-            remote.wait_for_peer(2.0)
-            local.send_bytes(b"secret", 0.0)
-            assert collect(remote.receive_bytes, 1) == [b"secret"]
-        # A connector that trusts another authority is refused, with one line.
-        with pytest.raises(LinkError, match=rf"cannot connect to {endpoint}") as e:
-            ZenohPipe(
-                endpoint, mode="connect", side="local", tls=TlsConfig(root_ca=cert), connect_timeout=0.5
-            )
-        assert "\n" not in str(e.value)
-
-
 def test_endpoints_that_cannot_be_opened_give_one_line_link_errors() -> None:
     port = free_port()
     with pytest.raises(LinkError, match=rf"cannot connect to tcp/127.0.0.1:{port}: Unable to connect") as e:
@@ -433,3 +389,100 @@ def test_close_is_clean_and_idempotent() -> None:
     # The port is free again.
     with ZenohPipe(endpoint, mode="listen", side="remote", session="close"):
         pass
+
+
+def _certificates(folder: Path) -> tuple[Path, Path, Path]:
+    """A throwaway certificate authority and a server certificate it signs for 127.0.0.1 and
+    localhost: (the authority's certificate, the server's certificate, its private key), PEM."""
+    import datetime
+    import ipaddress
+
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import NameOID
+
+    now = datetime.datetime.now(datetime.UTC)
+    valid = (now - datetime.timedelta(minutes=5), now + datetime.timedelta(days=1))
+
+    def certificate(subject: str, key: Any, issuer: str, signer: Any, ca: bool) -> x509.Certificate:
+        builder = (
+            x509.CertificateBuilder()
+            .subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, subject)]))
+            .issuer_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, issuer)]))
+            .public_key(key.public_key())
+            .serial_number(x509.random_serial_number())
+            .not_valid_before(valid[0])
+            .not_valid_after(valid[1])
+            .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True)
+        )
+        if not ca:
+            names = [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]
+            builder = builder.add_extension(x509.SubjectAlternativeName(names), critical=False)
+        return builder.sign(signer, hashes.SHA256())
+
+    ca_key, server_key = ec.generate_private_key(ec.SECP256R1()), ec.generate_private_key(ec.SECP256R1())
+    ca = certificate("lagless test CA", ca_key, "lagless test CA", ca_key, True)
+    server = certificate("localhost", server_key, "lagless test CA", ca_key, False)
+    paths = folder / "ca.pem", folder / "server.pem", folder / "server.key"
+    paths[0].write_bytes(ca.public_bytes(serialization.Encoding.PEM))
+    paths[1].write_bytes(server.public_bytes(serialization.Encoding.PEM))
+    paths[2].write_bytes(
+        server_key.private_bytes(
+            serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
+        )
+    )
+    return paths
+
+
+def test_tls_round_trip_with_generated_certificates(tmp_path: Path) -> None:
+    """A ``tls/`` endpoint end to end: the listener presents a certificate signed by an
+    authority made here, the connector trusts that authority; bytes go both ways."""
+    ca, cert, key = _certificates(tmp_path)
+    endpoint = f"tls/localhost:{free_port()}"
+    remote = ZenohPipe(
+        endpoint,
+        mode="listen",
+        side="remote",
+        session="tls",
+        tls=TlsConfig(certificate=cert, private_key=key),
+    )
+    with remote:
+        local = ZenohPipe(
+            endpoint,
+            mode="connect",
+            side="local",
+            session="tls",
+            tls=TlsConfig(root_ca=ca),
+            connect_timeout=5.0,
+        )
+        with local:
+            local.wait_for_peer(5.0)
+            remote.wait_for_peer(5.0)
+            local.send_bytes(b"over tls", 0.0)
+            remote.send_bytes(b"and back", 0.0)
+            assert collect(remote.receive_bytes, 1, timeout=5.0) == [b"over tls"]
+            assert collect(local.receive_bytes, 1, timeout=5.0) == [b"and back"]
+
+
+def test_tls_refuses_a_listener_signed_by_an_authority_not_trusted(tmp_path: Path) -> None:
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    _, cert, key = _certificates(tmp_path / "a")
+    stranger_ca, _, _ = _certificates(tmp_path / "b")
+    endpoint = f"tls/localhost:{free_port()}"
+    listener = TlsConfig(certificate=cert, private_key=key)
+    with ZenohPipe(endpoint, mode="listen", side="remote", session="tls", tls=listener) as remote:
+        # a connector that trusts another authority is refused, in one line
+        with pytest.raises(LinkError, match=rf"cannot connect to {endpoint}") as refused:
+            ZenohPipe(
+                endpoint,
+                mode="connect",
+                side="local",
+                session="tls",
+                tls=TlsConfig(root_ca=stranger_ca),
+                connect_timeout=1.0,
+            )
+        assert "\n" not in str(refused.value)
+        with pytest.raises(LinkError):
+            remote.wait_for_peer(0.2)  # nobody got through
