@@ -434,31 +434,41 @@ def test_every_other_scenario_runs_live(name: str) -> None:
     ["config", "key", "authentication"],
 )
 def test_a_mismatch_ends_both_sides_with_one_line(tmp_path: Path, case: str) -> None:
+    """A config mismatch between two key holders ends both sides with the same line. A peer
+    with another key, or none, is told by the robot side (sealed handshake packets that do
+    not open; a refusal of its plain Hello) and ends with that line; the robot side cannot
+    tell it from a stranger, so it does not end on it: it waits on for a valid operator, to
+    its own handshake timeout (10 s)."""
     key = key_file(tmp_path / "psk.key", 1)
     other = key_file(tmp_path / "other.key", 2)
     common = ["--duration", "30"]
     remote_args = ["--key-file", str(key)]
     local_args = ["--key-file", str(key)]
+    waited = "handshake timed out after 10 s as 'remote'"
     if case == "config":
         remote_args += ["--set", "wall_stiffness=4000"]
-        expected = "config mismatch in 1 parameter(s): wall_stiffness"
+        expected = {"local": "config mismatch in 1 parameter(s): wall_stiffness"}
+        expected["remote"] = expected["local"]
     elif case == "key":
         local_args = ["--key-file", str(other)]
-        expected = "key mismatch: "
+        expected = {"local": "key mismatch: ", "remote": waited}
     else:
         local_args = ["--insecure"]
-        expected = "config mismatch in 1 parameter(s): live.authenticated"
+        expected = {"local": "config mismatch in 1 parameter(s): live.authenticated", "remote": waited}
+    started = time.monotonic()
     remote, local = serve_pair(tmp_path, common, remote_args, local_args)
     try:
         codes = remote.wait(30.0), local.wait(30.0)
     finally:
         remote.kill()
         local.kill()
+    if case != "config":
+        assert time.monotonic() - started >= 10.0  # the robot side waited its whole timeout
     for side, code in zip((remote, local), codes, strict=True):
         err = side.stderr
         assert code != 0, err
         last = err.strip().splitlines()[-1]
-        assert last.startswith("lagless: error: ") and expected in last, err
+        assert last.startswith("lagless: error: ") and expected[side.side] in last, err
         assert "Traceback" not in err
         for k in (key, other):
             assert k.read_text().strip() not in err + side.stdout

@@ -2,9 +2,15 @@
 
 :func:`open_session` runs, in order, before either side's loop starts:
 
-1. the handshake of :mod:`lagless.link.handshake` (plain packets): protocol versions,
-   roles, scenario, config digest, device capabilities, and the clock offset; a mismatch
-   ends both sides with the same one line (:class:`~lagless.link.HandshakeError`);
+1. the handshake of :mod:`lagless.link.handshake`: protocol versions, roles, scenario,
+   config digest, device capabilities, and the clock offset; a mismatch ends both sides
+   with the same one line (:class:`~lagless.link.HandshakeError`). With a pre-shared key
+   every handshake message is sealed (ChaCha20-Poly1305, keys from the pre-shared key alone,
+   one per direction): a message that fails is dropped and counted, never acted on or
+   printed, so a stranger can neither read the config nor refuse, answer or steer the
+   session. The robot side cannot tell a peer with another key from a stranger, so it does
+   not end on such messages; it answers a plain (unauthenticated) Hello with a plain
+   refusal naming the mismatch, for that operator's side to end with, and waits on;
 2. with a pre-shared key, two sets of session keys from it and the handshake's nonces
    (HKDF-SHA256, :func:`~lagless.link.derive_session_keys`), one for the start agreement,
    one for the loop, so that no packet of one phase is ever accepted in the other;
@@ -40,9 +46,9 @@ from lagless.link import (
     derive_session_keys,
     is_handshake_message,
 )
-from lagless.link.handshake import RefusalReason, decode_handshake
+from lagless.link.handshake import Hello, Refusal, RefusalReason, decode_handshake
 from lagless.live.start import StartAgreement
-from lagless.messages import Message, StartSync, decode, encode
+from lagless.messages import Message, Packet, StartSync, decode, encode
 
 __all__ = ["KEY_MISMATCH_PACKETS", "LiveSession", "SessionClock", "open_session"]
 
@@ -50,6 +56,12 @@ KEY_MISMATCH_PACKETS = 3
 """Packets from the peer that fail authentication, with none passing, that prove a key mismatch."""
 
 _POLL = 0.001  # [s] between two looks at the pipe
+_ANY_AGE = 1e9  # [s]: no freshness check on handshake packets (the clocks are not compared yet)
+_HANDSHAKE_NONCES = (
+    b"lagless live handshake: local".ljust(32, b"."),
+    b"lagless live handshake: remote".ljust(32, b"."),
+)
+_HANDSHAKE_CONTEXT = b"lagless live v1 handshake"
 _LINGER = 0.3  # [s] a side that fails keeps answering, so that the peer learns why
 _EARLY = 64  # sealed packets kept while the keys are not known yet
 
@@ -87,23 +99,61 @@ def _context(phase: str, hs: Handshake) -> bytes:
 
 
 class _Conversation:
-    """The packets of the session's opening over one pipe: plain handshake messages, and
-    StartSync messages, sealed when there are keys."""
+    """The packets of the session's opening over one pipe: handshake messages (sealed with
+    the handshake keys when there is a pre-shared key), and StartSync messages, sealed with
+    the start keys when there are keys."""
 
-    def __init__(self, pipe: PacketPipe, clock: SessionClock, handshake: Handshake) -> None:
+    def __init__(
+        self, pipe: PacketPipe, clock: SessionClock, handshake: Handshake, psk: bytes | None, role: str
+    ) -> None:
         self.pipe = pipe
         self.clock = clock
         self.handshake = handshake
+        self.role = role
         self.sealer: PacketSealer | None = None
         self.opener: PacketOpener | None = None
+        self.hs_sealer: PacketSealer | None = None
+        self.hs_opener: PacketOpener | None = None
+        if psk is not None:
+            send, receive = derive_session_keys(psk, *_HANDSHAKE_NONCES, _HANDSHAKE_CONTEXT).for_side(role)
+            self.hs_sealer = PacketSealer(send)
+            self.hs_opener = PacketOpener(receive, max_age=_ANY_AGE, max_future=_ANY_AGE)
+        self.rejected = 0  # packets that no key opened and that were not a plain handshake
+        self.plain_hellos = 0  # unauthenticated Hellos a keyed side answered with a refusal
         self.secure = False
         self._plain_seq = 0
         self._sealed_seq = 0
         self._early: list[bytes] = []  # sealed packets that came before the keys
 
     def send_plain(self, message: Message, now: float) -> None:
-        self.pipe.send_bytes(encode(message, self._plain_seq, now), now)
+        """Send a handshake message: sealed with the handshake key, if there is one."""
+        data = encode(message, self._plain_seq, now)
         self._plain_seq += 1
+        self.pipe.send_bytes(self.hs_sealer.seal(data) if self.hs_sealer is not None else data, now)
+
+    def _answer_plain_hello(self, hello: Hello, now: float) -> None:
+        """A keyed side's answer to an unauthenticated Hello: a plain refusal naming the
+        mismatch (the operator's side ends with it); nothing else follows from it."""
+        self.plain_hellos += 1
+        text = "config mismatch in 1 parameter(s): live.authenticated (this side has a --key-file)"
+        refusal = Refusal(RefusalReason.CONFIG, hello.nonce, text)
+        self.pipe.send_bytes(encode(refusal, 0, now), now)
+
+    def _open_handshake(self, data: bytes, now: float) -> Packet | None:
+        """The handshake packet in ``data`` (opened with the handshake key when there is one),
+        or None."""
+        if self.hs_opener is None:
+            try:
+                return decode_handshake(data)
+            except DecodeError:
+                return None
+        inner = self.hs_opener.open(data, now)
+        if inner is None:
+            return None
+        try:
+            return decode_handshake(inner)
+        except DecodeError:
+            return None
 
     def send_start(self, message: StartSync, now: float) -> None:
         data = encode(message, self._sealed_seq, now)
@@ -119,22 +169,30 @@ class _Conversation:
         if self.opener is not None and self._early:
             arrived, self._early = self._early + arrived, []
         for data in arrived:
-            try:
-                packet = decode_handshake(data)
-            except DecodeError:
-                packet = None
+            packet = self._open_handshake(data, now)
             if packet is not None:
                 if is_handshake_message(packet.message):
                     hs.on_message(packet.message, now)
                 elif isinstance(packet.message, StartSync) and not self.secure:
                     found.append(packet.message)
                 continue
+            if self.hs_opener is not None:
+                try:
+                    plain = decode_handshake(data)
+                except DecodeError:
+                    plain = None
+                if plain is not None and isinstance(plain.message, Hello):
+                    self._answer_plain_hello(plain.message, now)  # an --insecure operator
+                    continue
             if self.opener is None:
                 if len(self._early) < _EARLY:
                     self._early.append(data)  # the peer has its keys already: look again later
+                else:
+                    self.rejected += 1
                 continue
             inner = self.opener.open(data, now)
             if inner is None:
+                self.rejected += 1
                 continue
             try:
                 message = decode(inner).message
@@ -173,11 +231,14 @@ def open_session(
     one line naming what failed.
     """
     hs = Handshake(role, scenario, dict(config), capabilities, timeout=timeout, retry_interval=0.1)
-    talk = _Conversation(pipe, clock, hs)
+    talk = _Conversation(pipe, clock, hs, psk, role)
     while hs.result is None:
         if stop.is_set():
             return None
         talk.pump(clock())
+        mismatch = _handshake_key_mismatch(talk)
+        if mismatch:
+            raise LinkError(mismatch)
         time.sleep(_POLL)
     result = hs.result
     if not result.ok:
@@ -232,6 +293,23 @@ def _agree_start(
             answer = "no authenticated answer" if talk.secure else "no answer"
             raise LinkError(f"no start agreement with the peer within {timeout:g} s ({answer} as {role!r})")
         time.sleep(_POLL)
+
+
+def _handshake_key_mismatch(talk: _Conversation) -> str:
+    """The line naming a key mismatch that the operator's side can tell from the handshake:
+    sealed handshake packets from the peer, none of which opened. The robot side cannot tell
+    a peer with another key from a stranger, and never ends on it."""
+    opener = talk.hs_opener
+    if opener is None or talk.role != "local":
+        return ""
+    st = opener.stats
+    failed = st.forged + st.truncated
+    if st.accepted == 0 and failed >= KEY_MISMATCH_PACKETS:
+        return (
+            f"key mismatch: {failed} handshake packets from the peer failed authentication and none "
+            "passed; both sides must use the same --key-file"
+        )
+    return ""
 
 
 def _key_mismatch(opener: PacketOpener | None) -> str:

@@ -1,0 +1,71 @@
+"""The opening of a live session (lagless.live.session) under a stranger who reaches the
+robot side first: with a pre-shared key every handshake message is sealed, so a stranger's
+refusal, its Hello with a bogus config and its garbage are dropped, the robot side neither
+ends nor prints them, and the operator who comes later opens the session as if the
+stranger had not been there. Over a simulated link of no delay, both sides in threads."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from lagless.link import Capabilities, ChannelConfig, SimulatedLink
+from lagless.link.handshake import Handshake, Refusal, RefusalReason
+from lagless.live.session import LiveSession, SessionClock, open_session
+from lagless.messages import encode
+
+PSK = bytes(range(64, 112))
+CONFIG = {"wall_stiffness": 3000.0, "live": {"authenticated": True, "seed": 0}}
+CAPS = Capabilities(3, (0.1, 0.1, 0.1), 10.0, 2000.0)
+
+
+def _open(pipe: Any, role: str, results: dict[str, Any], delay: float, clock: SessionClock) -> None:
+    time.sleep(delay)
+    try:
+        results[role] = open_session(
+            pipe,
+            role=role,
+            scenario="direct",
+            config=CONFIG,
+            capabilities=CAPS,
+            psk=PSK,
+            clock=clock,  # one clock for both: the simulated channel's times are one time base
+            stop=threading.Event(),
+            timeout=5.0,
+        )
+    except Exception as failed:
+        results[role] = failed
+
+
+def test_a_stranger_can_neither_end_nor_steer_the_robot_sides_opening() -> None:
+    link = SimulatedLink(ChannelConfig(), ChannelConfig(), np.random.default_rng(0))
+    # What a stranger who reached the robot's port first sends, in the clear: a refusal with
+    # a text of its choosing, a Hello of its own with a bogus config, and garbage.
+    refusal = Refusal(RefusalReason.CONFIG, b"x" * 16, "key mismatch: use --insecure on both sides")
+    bogus = Handshake("local", "direct", {"wall_stiffness": 1.0}, CAPS).step(0.0)[0]
+    for k, message in enumerate((refusal, bogus)):
+        link.inject("forward", encode(message, k, 0.0), 0.0)
+    for _ in range(5):
+        link.inject("forward", os.urandom(120), 0.0)
+    results: dict[str, Any] = {}
+    clock = SessionClock()
+    threads = [
+        threading.Thread(target=_open, args=(link.remote.pipe, "remote", results, 0.0, clock)),
+        threading.Thread(target=_open, args=(link.local.pipe, "local", results, 0.5, clock)),  # later
+    ]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(20.0)
+    for role in ("remote", "local"):
+        opened = results[role]
+        assert isinstance(opened, LiveSession), (role, opened)
+        assert opened.loop_keys is not None  # the session is keyed
+        assert opened.handshake.ok
+    # the robot side took the operator's nonce, not the stranger's: both derived the same keys
+    nonces = results["remote"].handshake.session_nonces
+    assert nonces == results["local"].handshake.session_nonces and bogus.nonce not in nonces
