@@ -37,8 +37,9 @@ digest in :mod:`lagless.link.session_config` and the capabilities in
 Nonces come from :func:`secrets.token_bytes` unless given (tests give them, for
 determinism); :attr:`HandshakeResult.session_nonces` (the local side's first) are what
 key derivation takes (``derive_session_keys(psk, *result.session_nonces, context)`` of
-:mod:`lagless.link.keys`). Nothing here is authenticated: until the session keys are in
-use, a peer is who it says it is.
+:mod:`lagless.link.keys`). The state machine authenticates nothing itself: a live session
+seals every handshake message under keys from the pre-shared key
+(:mod:`lagless.live.session`), so that only a key holder's messages reach it.
 """
 
 from __future__ import annotations
