@@ -109,7 +109,7 @@ class LinkLossParams:
     settle: float = param(
         1.0,
         "s",
-        "how long the port stays passive after the force is whole again (the robot side's resync)",
+        "how long after the link is back the port stays guarded (the robot side's resync)",
         low=0.0,
         high=60.0,
     )
