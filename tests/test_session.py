@@ -66,6 +66,10 @@ def test_a_stranger_can_neither_end_nor_steer_the_robot_sides_opening() -> None:
         assert isinstance(opened, LiveSession), (role, opened)
         assert opened.loop_keys is not None  # the session is keyed
         assert opened.handshake.ok
+    # the stranger's packets counted and dropped: its garbage and refusal, its plain Hello
+    assert results["remote"].rejected >= 6 and results["remote"].plain_hellos == 1
+    # the operator's side hears the robot side's plain refusal of the stranger's Hello: dropped
+    assert results["local"].rejected == 1 and results["local"].plain_hellos == 0
     # the robot side took the operator's nonce, not the stranger's: both derived the same keys
     nonces = results["remote"].handshake.session_nonces
     assert nonces == results["local"].handshake.session_nonces and bogus.nonce not in nonces

@@ -259,6 +259,8 @@ def live_metrics(timing: RunTiming, endpoint: LoopEndpoint, session: LiveSession
     hs = session.handshake
     out["clock_offset_s"] = hs.clock_offset
     out["handshake_round_trip_s"] = hs.round_trip
+    out["handshake_rejected"] = session.rejected  # a stranger's packets, dropped
+    out["handshake_plain_hellos"] = session.plain_hellos
     received = endpoint.received
     out["one_way_delay_mean_s"] = endpoint.delay_sum / received if received else math.nan
     out["one_way_delay_max_s"] = endpoint.delay_max if received else math.nan

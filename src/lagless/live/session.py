@@ -87,11 +87,16 @@ class LiveSession:
     handshake: the handshake's result (peer, clock offset, round-trip delay)
     loop_keys: the session keys of the loop's packets (None: not authenticated)
     start: the instant of tick 0 on this side's clock [s]
+    rejected: packets of the opening that no key opened (a stranger's, or a peer's with
+        another key), dropped
+    plain_hellos: unauthenticated Hellos that a keyed side refused
     """
 
     handshake: HandshakeResult
     loop_keys: SessionKeys | None
     start: float
+    rejected: int = 0
+    plain_hellos: int = 0
 
 
 def _context(phase: str, hs: Handshake) -> bytes:
@@ -260,7 +265,7 @@ def open_session(
     start = _agree_start(talk, role, result, stop, timeout, ready_ahead)
     if start is None:
         return None
-    return LiveSession(result, loop_keys, start)
+    return LiveSession(result, loop_keys, start, talk.rejected, talk.plain_hellos)
 
 
 def _agree_start(
