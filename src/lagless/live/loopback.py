@@ -202,7 +202,7 @@ def run_loopback(
             max(timing.sim_time_s, 1e-3),
         ),
     }
-    per_side = ("auth_", "clock_offset_s", "handshake_round_trip_s", "one_way_delay_")
+    per_side = ("auth_", "clock_offset_s", "handshake_", "one_way_delay_")
     for side, ep, side_session in (("local", local_ep, local_session), ("remote", remote_ep, remote_session)):
         for k, v in live_metrics(timing, ep, side_session).items():
             if k.startswith(per_side):
