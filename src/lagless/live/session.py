@@ -15,10 +15,11 @@
    (HKDF-SHA256, :func:`~lagless.link.derive_session_keys`), one for the start agreement,
    one for the loop, so that no packet of one phase is ever accepted in the other;
 3. the start agreement of :mod:`lagless.live.start`, sealed with the first set: the instant
-   of tick 0, on this side's clock. It doubles as the key confirmation: a side that receives
-   :data:`KEY_MISMATCH_PACKETS` packets failing authentication and none passing ends with a
-   one-line :class:`~lagless.errors.LinkError` naming the key mismatch; the peer sees the
-   same and ends too.
+   of tick 0, on this side's clock. It doubles as the key confirmation: the operator's side,
+   receiving :data:`KEY_MISMATCH_PACKETS` packets (handshake or start) that fail
+   authentication and none that passes, ends with a one-line
+   :class:`~lagless.errors.LinkError` naming the key mismatch; the robot side, which cannot
+   tell such a peer from a stranger, does not end on it.
 
 The handshake keeps answering its peer until the loop starts, so a peer whose last
 handshake packet was lost can finish. Times are this side's :class:`SessionClock` [s].
@@ -241,7 +242,7 @@ def open_session(
         if stop.is_set():
             return None
         talk.pump(clock())
-        mismatch = _handshake_key_mismatch(talk)
+        mismatch = _key_mismatch(talk.hs_opener, role, "handshake packets")
         if mismatch:
             raise LinkError(mismatch)
         time.sleep(_POLL)
@@ -287,7 +288,7 @@ def _agree_start(
             agreement.on_message(message, now)
         for message in agreement.step(now):
             talk.send_start(message, now)
-        mismatch = _key_mismatch(talk.opener)
+        mismatch = _key_mismatch(talk.opener, role, "packets")
         if mismatch:
             _linger(talk, stop, agreement)  # so that the peer sees enough of it, too
             raise LinkError(mismatch)
@@ -300,32 +301,17 @@ def _agree_start(
         time.sleep(_POLL)
 
 
-def _handshake_key_mismatch(talk: _Conversation) -> str:
-    """The line naming a key mismatch that the operator's side can tell from the handshake:
-    sealed handshake packets from the peer, none of which opened. The robot side cannot tell
-    a peer with another key from a stranger, and never ends on it."""
-    opener = talk.hs_opener
-    if opener is None or talk.role != "local":
+def _key_mismatch(opener: PacketOpener | None, role: str, what: str) -> str:
+    """The line naming a key mismatch, if ``opener``'s counts prove one (``what`` packets
+    from the peer failed authentication, none passed), else "". Only the operator's side
+    ends on it: the robot side cannot tell a peer with another key from a stranger."""
+    if opener is None or role != "local":
         return ""
     st = opener.stats
     failed = st.forged + st.truncated
     if st.accepted == 0 and failed >= KEY_MISMATCH_PACKETS:
         return (
-            f"key mismatch: {failed} handshake packets from the peer failed authentication and none "
-            "passed; both sides must use the same --key-file"
-        )
-    return ""
-
-
-def _key_mismatch(opener: PacketOpener | None) -> str:
-    """The line naming a key mismatch, if the opener's counts prove one, else ""."""
-    if opener is None:
-        return ""
-    st = opener.stats
-    failed = st.forged + st.truncated
-    if st.accepted == 0 and failed >= KEY_MISMATCH_PACKETS:
-        return (
-            f"key mismatch: {failed} packets from the peer failed authentication and none passed; "
+            f"key mismatch: {failed} {what} from the peer failed authentication and none passed; "
             "both sides must use the same --key-file"
         )
     return ""

@@ -8,6 +8,9 @@ the world only through its sensors and actuators.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import cast
+
 import numpy as np
 import numpy.typing as npt
 
@@ -45,8 +48,10 @@ class ArmDrives:
     def apply_actuator_forces(self, force: npt.ArrayLike) -> None:
         """Drive the tip with ``force`` (x, y[, z]) [N], world frame; a z part is ignored (the
         arm moves in its horizontal plane)."""
-        fx, fy, *_ = np.asarray(force, dtype=float).tolist()
-        self.world.apply_joint_torques(self.controller.torques(self.joint_positions, (fx, fy)))
+        f = cast("Sequence[float]", force)
+        self.world.apply_joint_torques(
+            self.controller.torques(self.joint_positions, (float(f[0]), float(f[1])))
+        )
 
 
 class PlaneRemoteSide:

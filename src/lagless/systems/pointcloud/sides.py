@@ -19,7 +19,6 @@ import dataclasses
 import math
 from typing import TYPE_CHECKING, ClassVar
 
-import mujoco
 import numpy as np
 
 from lagless.clock import TICK, Rate, Scheduler, StepFn
@@ -37,8 +36,7 @@ from lagless.systems.pointcloud.geometry import GeometryPipeline, GeometryWorker
 from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
 from lagless.systems.pointcloud.remote import CloudRemoteSide, geometry_settings
 from lagless.systems.pointcloud.tof import ToFCamera
-from lagless.systems.pointcloud.world import build_book_plank_world
-from lagless.world import World
+from lagless.systems.pointcloud.world import build_book_plank_world, place_tool
 
 if TYPE_CHECKING:
     from lagless.systems.pointcloud.exploration import XuConfig
@@ -62,14 +60,6 @@ def xu_capabilities(config: XuConfig, side: str) -> Capabilities:
     if side == "local":
         return preset(config.device).capabilities()
     return Capabilities(3, WORKSPACE, config.scene.force_limit, config.slave.stiffness)
-
-
-def _start_at(world: World, position: np.ndarray) -> None:
-    """Put the robot's tool at ``position`` [m] (where the device origin maps), at rest, as
-    after a homing move (simplification: the run starts there)."""
-    world.data.qpos[:3] = np.asarray(position) - world.home
-    world.data.qvel[:3] = 0.0
-    mujoco.mj_forward(world.model, world.data)
 
 
 class XuRemoteHalf(HalfDefaults):
@@ -108,7 +98,7 @@ class XuRemoteHalf(HalfDefaults):
         camera_rng: np.random.Generator,
     ) -> None:
         self.world = world = build_book_plank_world(config.scene)
-        _start_at(world, MAP_ORIGIN)
+        place_tool(world, MAP_ORIGIN)
         settings = geometry_settings(config.remote, world.timestep)
         geometry: GeometryPipeline | GeometryWorker = (
             GeometryWorker(world.model, config.tof, camera_rng, settings)

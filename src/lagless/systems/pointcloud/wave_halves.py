@@ -22,13 +22,11 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, ClassVar
 
-import mujoco
 import numpy as np
 
 from lagless.clock import TICK, Scheduler, StepFn
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.control import CartesianController, CartesianGains
-from lagless.errors import ConfigError
 from lagless.link import Capabilities, Endpoint
 from lagless.operators import ContourOperator, HapticDevice, device_preset
 from lagless.run import HalfDefaults, Streams, schedule_robot_site
@@ -38,8 +36,7 @@ from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, explorat
 from lagless.systems.pointcloud.sides import WORKSPACE
 from lagless.systems.pointcloud.wave_sides import WaveLocalSide, WaveMaster, WaveRemoteSide
 from lagless.systems.pointcloud.wave_variables import WaveFilter
-from lagless.systems.pointcloud.world import build_book_plank_world
-from lagless.world import World
+from lagless.systems.pointcloud.world import build_book_plank_world, place_tool
 
 if TYPE_CHECKING:
     from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
@@ -75,18 +72,6 @@ def _deadband(config: XuWaveConfig) -> DeadbandCoder:
     return DeadbandCoder(config.weber, floor)
 
 
-def _place_tool(world: World, position: np.ndarray) -> None:
-    """Put the tool at rest at ``position`` [m] (world frame), the drives holding it there."""
-    world.reset()
-    model, data = world.model, world.data
-    for axis, name in enumerate(("x", "y", "z")):
-        joint = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name))
-        data.qpos[int(model.jnt_qposadr[joint])] = float(position[axis] - world.home[axis])
-    mujoco.mj_forward(model, data)
-    if not np.allclose(world.tool_position(), position, atol=1e-12):
-        raise ConfigError(f"the tool cannot start at {position.tolist()} m (outside the joints' reach)")
-
-
 class WaveRemoteHalf(HalfDefaults):
     """The robot site of ``xu_wave`` (see the module notes).
 
@@ -113,7 +98,7 @@ class WaveRemoteHalf(HalfDefaults):
     def __init__(self, config: XuWaveConfig, endpoint: Endpoint, sensor_rng: np.random.Generator) -> None:
         scene = config.scene
         self.world = world = build_book_plank_world(scene)
-        _place_tool(world, MAP_ORIGIN)
+        place_tool(world, MAP_ORIGIN)
         gains = CartesianGains(
             stiffness=config.robot_stiffness,
             damping=config.robot_damping,

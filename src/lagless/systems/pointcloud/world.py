@@ -29,7 +29,15 @@ from lagless.errors import ConfigError
 from lagless.world.contact import CONTACT_IMPEDANCE, contact_solref
 from lagless.world.world import World
 
-__all__ = ["BOOK_TOP", "OBJECTS", "BookPlankParams", "book_edge", "build_book_plank_world", "surface_height"]
+__all__ = [
+    "BOOK_TOP",
+    "OBJECTS",
+    "BookPlankParams",
+    "book_edge",
+    "build_book_plank_world",
+    "place_tool",
+    "surface_height",
+]
 
 BOOK_TOP = 0.06
 """Height of the book's top face above the table [m]."""
@@ -145,3 +153,17 @@ def _check_stable(name: str, stiffness: float, damping: float, effective_mass: f
             f"{name}_stiffness / {name}_damping too high for a {effective_mass:g} kg tool at a "
             f"{TICK:g} s step (at most {scale / TICK**2:.4g} N/m and {scale / TICK:.4g} N·s/m)"
         )
+
+
+def place_tool(world: World, position: np.ndarray) -> None:
+    """Put the robot's tool at rest at ``position`` [m], world frame (where the device origin
+    maps), the drives holding it there, as after a homing move (simplification: the run
+    starts there). A position out of the joints' reach is a :class:`ConfigError`."""
+    world.reset()
+    model, data = world.model, world.data
+    for axis, name in enumerate(("x", "y", "z")):
+        joint = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name))
+        data.qpos[int(model.jnt_qposadr[joint])] = float(position[axis] - world.home[axis])
+    mujoco.mj_forward(model, data)
+    if not np.allclose(world.tool_position(), position, atol=1e-12):
+        raise ConfigError(f"the tool cannot start at {position.tolist()} m (outside the joints' reach)")

@@ -84,23 +84,6 @@ class TrialRecord:
     switches: int
 
 
-_LAYOUT = {
-    "pod_true": 3,
-    "pod_delayed": 2,
-    "pod_predicted": 2,
-    "prediction_time": 1,
-    "pod_shown": 2,
-    "local_active": 1,
-    "robot_position": 3,
-    "virtual_robot": 3,
-    "device_position": 3,
-    "device_velocity": 3,
-    "hand_force": 3,
-    "display_force": 3,
-    "local_contact_force": 3,
-    "robot_force": 3,
-}
-
 UNITS = {
     "pod_true": "m, m, rad",
     "pod_delayed": "m",
@@ -163,7 +146,7 @@ def run_trial(
         profile=profile,
     )
     impacts, caught = run.outcome
-    series = {name: run.series[name] for name in _LAYOUT}
+    series = run.series  # both halves' (their layouts name them)
     feedback = local.feedback
     return TrialRecord(
         run.time,
