@@ -6,9 +6,6 @@ from __future__ import annotations
 
 import json
 import signal
-import socket
-import subprocess
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,6 +22,7 @@ from lagless.live.merge import load_side, merge_sides
 from lagless.live.start import StartAgreement
 from lagless.messages import Heartbeat, StartSync, encode
 from lagless.systems.direct.scenario import DirectScenario
+from served import Served, free_port, key_file
 
 # These runs are paced by the wall clock on a machine shared with other work: a stall of the
 # machine (not of the code) can shift a packet by a few ticks. A failure is run again, at
@@ -33,6 +31,7 @@ pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 DURATION = 3.0  # [s] of each compared live run
 START_TIMEOUT = 60.0  # [s] for both processes to start, run and write their outputs
+ROBOT_WAIT = 4.0  # [s] the robot side waits for a valid operator in the mismatch tests
 # The safety layer's speed, acceleration and force limits tame the oscillation that a 0.1 s
 # delay causes (it is what they are for); opened up, the live run must behave as the plain
 # simulated run does.
@@ -46,54 +45,6 @@ OPEN_LIMITS = (
     "safety.limits.max_acceleration=1000",
     "safety.limits.max_force=100",
 )
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
-
-
-def key_file(path: Path, fill: int) -> Path:
-    path.write_text(bytes([fill] * 16 + list(range(16))).hex() + "\n")
-    return path
-
-
-class Served:
-    """One ``lagless serve`` process, its output in files."""
-
-    def __init__(self, tmp: Path, side: str, args: list[str], scenario: str = "direct") -> None:
-        self.side = side
-        self.out_path = tmp / f"{side}.stdout"
-        self.err_path = tmp / f"{side}.stderr"
-        with self.out_path.open("w") as out, self.err_path.open("w") as err:
-            self.proc = subprocess.Popen(
-                [sys.executable, "-m", "lagless.cli", "serve", side, scenario, *args],
-                stdout=out,
-                stderr=err,
-            )
-
-    @property
-    def stderr(self) -> str:
-        return self.err_path.read_text()
-
-    @property
-    def stdout(self) -> str:
-        return self.out_path.read_text()
-
-    def wait(self, timeout: float) -> int:
-        try:
-            return self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait(5)
-            raise AssertionError(f"{self.side} did not end within {timeout} s:\n{self.stderr}") from None
-
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(5)
 
 
 def serve_pair(
@@ -425,7 +376,7 @@ def test_every_other_scenario_runs_live(name: str) -> None:
         assert live[telling].split(">")[:2] == sim[telling].split(">")[:2]
 
 
-# -- mismatches end both sides ---------------------------------------------------------------------
+# -- mismatches end the operator's side ---------------------------------------------------------------------
 
 
 @pytest.mark.usefixtures("zenoh_needed")
@@ -433,22 +384,22 @@ def test_every_other_scenario_runs_live(name: str) -> None:
     "case",
     ["config", "key", "authentication"],
 )
-def test_a_mismatch_ends_both_sides_with_one_line(tmp_path: Path, case: str) -> None:
-    """A config mismatch between two key holders ends both sides with the same line. A peer
-    with another key, or none, is told by the robot side (sealed handshake packets that do
-    not open; a refusal of its plain Hello) and ends with that line; the robot side cannot
-    tell it from a stranger, so it does not end on it: it waits on for a valid operator, to
-    its own handshake timeout (10 s)."""
+def test_a_mismatch_ends_the_operators_side_and_the_robot_side_waits_on(tmp_path: Path, case: str) -> None:
+    """A config mismatch between two key holders ends the operator's side with one line
+    naming it; a peer with another key, or none, is told by the robot side (sealed handshake
+    packets that do not open; a refusal of its plain Hello) and ends with that line. The
+    robot side ends on none of them: it waits on for a valid operator to its own ``--wait``,
+    then ends with one line (naming the last refusal, if it made one)."""
     key = key_file(tmp_path / "psk.key", 1)
     other = key_file(tmp_path / "other.key", 2)
     common = ["--duration", "30"]
-    remote_args = ["--key-file", str(key)]
+    remote_args = ["--key-file", str(key), "--wait", str(ROBOT_WAIT)]
     local_args = ["--key-file", str(key)]
-    waited = "handshake timed out after 10 s as 'remote'"
+    waited = f"no operator opened a session within {ROBOT_WAIT:g} s"
     if case == "config":
         remote_args += ["--set", "wall_stiffness=4000"]
         expected = {"local": "config mismatch in 1 parameter(s): wall_stiffness"}
-        expected["remote"] = expected["local"]
+        expected["remote"] = f"{waited}; the last attempt: {expected['local']}"
     elif case == "key":
         local_args = ["--key-file", str(other)]
         expected = {"local": "key mismatch: ", "remote": waited}
@@ -462,8 +413,7 @@ def test_a_mismatch_ends_both_sides_with_one_line(tmp_path: Path, case: str) -> 
     finally:
         remote.kill()
         local.kill()
-    if case != "config":
-        assert time.monotonic() - started >= 10.0  # the robot side waited its whole timeout
+    assert time.monotonic() - started >= ROBOT_WAIT  # the robot side waited its whole wait
     for side, code in zip((remote, local), codes, strict=True):
         err = side.stderr
         assert code != 0, err

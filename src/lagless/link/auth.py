@@ -51,6 +51,7 @@ import hashlib
 import hmac
 import math
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from cryptography.exceptions import InvalidTag
@@ -440,11 +441,12 @@ class AuthenticatedEndpoint:
 
     ``send`` encodes with its own sequence numbers from 0 and seals; ``receive`` opens with the
     receive time as the receiver's clock, and drops what fails, counted in :attr:`auth_stats`
-    (an authentic packet that does not decode goes to ``stats_in.decode_errors``), never raised.
+    (an authentic packet that does not decode goes to ``stats_in.decode_errors``), never raised;
+    :attr:`on_rejected`, if set, is called with each dropped packet and the receive time.
     A received packet's ``size`` is its size on the wire, tag included.
     """
 
-    __slots__ = ("_pipe", "_seq", "opener", "sealer")
+    __slots__ = ("_pipe", "_seq", "on_rejected", "opener", "sealer")
 
     def __init__(
         self, inner: PacketPipe | SimulatedEndpoint, sealer: PacketSealer, opener: PacketOpener
@@ -463,6 +465,7 @@ class AuthenticatedEndpoint:
         self._seq = 0
         self.sealer = sealer
         self.opener = opener
+        self.on_rejected: Callable[[bytes, float], None] | None = None
 
     @classmethod
     def for_side(
@@ -517,6 +520,8 @@ class AuthenticatedEndpoint:
         for data in raw:
             inner = opener.open(data, t)
             if inner is None:
+                if self.on_rejected is not None:
+                    self.on_rejected(data, t)
                 continue
             try:
                 p = decode(inner)

@@ -24,7 +24,7 @@ Payload layouts (little-endian; the packet header is :mod:`lagless.messages`')::
                   96+n m zlib-compressed canonical config JSON (its SHA-256 is the digest)
     Welcome (21)  0  16  the nonce of the Hello it accepts
                   16 16  the sender's nonce
-    Refusal (22)  0  1   reason (RefusalReason, 1..5)
+    Refusal (22)  0  1   reason (RefusalReason, 1..5 or 7)
                   1  16  the nonce of the Hello it refuses
                   17 2   text length n (uint16, at most MAX_TEXT)
                   19 n   one printable line (UTF-8)
@@ -101,7 +101,7 @@ Vec3 = tuple[float, float, float]
 
 class RefusalReason(IntEnum):
     """Why a handshake failed. TIMEOUT is never sent: it is a result's reason when the peer
-    did not answer in time."""
+    did not answer in time. BUSY: the robot side is in a session with another operator."""
 
     VERSION = 1
     ROLE = 2
@@ -109,6 +109,7 @@ class RefusalReason(IntEnum):
     CONFIG = 4
     CAPABILITIES = 5
     TIMEOUT = 6
+    BUSY = 7
 
 
 _SENT_REASONS = frozenset(r for r in RefusalReason if r is not RefusalReason.TIMEOUT)

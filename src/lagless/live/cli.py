@@ -72,6 +72,13 @@ def add_serve_parser(sub: Any, *, seconds: Callable[[str], float], seed: Callabl
     s.add_argument("--session", default="default", help="session name (default: default)")
     s.add_argument("--out", type=Path, help="write this side's metrics.json, run.mcap and figures here")
     s.add_argument(
+        "--wait",
+        type=seconds,
+        metavar="SECONDS",
+        help="how long to wait for the peer (the robot side: for an operator who opens a session); "
+        "default: a listener as long as it takes, a connecting side 10 s",
+    )
+    s.add_argument(
         "--priority",
         choices=PRIORITIES,
         default="realtime",
@@ -105,6 +112,7 @@ def serve_command(args: argparse.Namespace) -> None:
         tls_certificate=args.tls_cert,
         tls_key=args.tls_key,
         priority=args.priority,
+        wait=args.wait,
     )
     if options.psk is None:
         print(

@@ -23,7 +23,9 @@ forged send time can delay only itself, by :data:`HOLD_LIMIT` at most.
 every packet with the loop's session keys (or sends them plain in an unauthenticated
 run), and keeps what the status line reports: when the peer was last heard, and each
 received packet's one-way delay (loop time received − loop time sent, emulated delay
-included).
+included). Handshake messages never reach the sides' halves: on the robot side, what the
+loop's keys do not open, and any handshake message of an unauthenticated run, goes to the
+session's :class:`~lagless.live.doorman.Doorman`, which refuses late operators.
 """
 
 from __future__ import annotations
@@ -34,10 +36,20 @@ from collections.abc import Callable
 import numpy as np
 
 from lagless.errors import DecodeError, LinkError
-from lagless.link import AuthenticatedEndpoint, AuthStats, Channel, ChannelConfig, ChannelStats, PacketPipe
+from lagless.link import (
+    AuthenticatedEndpoint,
+    AuthStats,
+    Channel,
+    ChannelConfig,
+    ChannelStats,
+    Hello,
+    PacketPipe,
+    is_handshake_message,
+)
 from lagless.link.auth import clear_send_time
 from lagless.link.keys import SessionKeys
 from lagless.link.pipe import PipeEndpoint
+from lagless.live.doorman import Doorman
 from lagless.messages import Message, Packet, peek_header
 
 __all__ = ["HOLD_LIMIT", "NETWORK_ALLOWANCE", "LoopEndpoint", "LoopPipe", "freshness_limit"]
@@ -127,19 +139,32 @@ class LoopEndpoint:
     def __init__(self, pipe: LoopPipe) -> None:
         self.pipe = pipe
         self._inner: AuthenticatedEndpoint | PipeEndpoint | None = None
+        self._doorman: Doorman | None = None
         self.last_heard = -np.inf  # loop time of the last packet accepted [s]
         self.received = 0  # packets accepted
         self.delay_sum = 0.0  # of the accepted packets' one-way delays [s]
         self.delay_max = 0.0  # the largest one-way delay [s]
         self._delays: list[float] = []
 
-    def open(self, keys: SessionKeys | None, side: str, *, max_age: float) -> None:
+    def open(
+        self, keys: SessionKeys | None, side: str, *, max_age: float, doorman: Doorman | None = None
+    ) -> None:
         """Seal and open with this ``side``'s keys of ``keys`` (None: plain packets);
-        ``max_age`` [s] is the oldest packet accepted (:func:`freshness_limit`)."""
+        ``max_age`` [s] is the oldest packet accepted (:func:`freshness_limit`); ``doorman``
+        (the robot side's) answers late operators."""
+        self._doorman = doorman
         if keys is None:
             self._inner = PipeEndpoint(self.pipe)
         else:
-            self._inner = AuthenticatedEndpoint.for_side(self.pipe, keys, side, max_age=max_age)
+            inner = AuthenticatedEndpoint.for_side(self.pipe, keys, side, max_age=max_age)
+            if doorman is not None:
+                pipe = self.pipe
+
+                def look(data: bytes, t: float) -> None:
+                    doorman.look(data, pipe.start + t)  # on the session clock
+
+                inner.on_rejected = look
+            self._inner = inner
             self.pipe.send_time_of = clear_send_time
 
     @property
@@ -171,6 +196,8 @@ class LoopEndpoint:
 
     def receive(self, t: float) -> list[Packet]:
         packets = self._endpoint().receive(t)
+        if packets and not self.authenticated and any(is_handshake_message(p.message) for p in packets):
+            packets = self._turn_away(packets, t)
         if packets:
             self.last_heard = t
             self.received += len(packets)
@@ -179,6 +206,16 @@ class LoopEndpoint:
             self.delay_sum += sum(delays)
             self.delay_max = max(self.delay_max, *delays)
         return packets
+
+    def _turn_away(self, packets: list[Packet], t: float) -> list[Packet]:
+        """``packets`` without their handshake messages, whose Hellos go to the doorman."""
+        kept = []
+        for p in packets:
+            if not is_handshake_message(p.message):
+                kept.append(p)
+            elif isinstance(p.message, Hello) and self._doorman is not None:
+                self._doorman.on_hello(p.message, self.pipe.start + t)
+        return kept
 
     def take_delays(self) -> list[float]:
         """The one-way delays [s] of the packets received since the last call."""

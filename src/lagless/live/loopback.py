@@ -178,7 +178,7 @@ def run_loopback(
             (remote_ep, remote_session, "remote", remote_in),
         ):
             ep.pipe.start = s.start
-            ep.open(s.loop_keys, side, max_age=freshness_limit(channel))
+            ep.open(s.loop_keys, side, max_age=freshness_limit(channel), doorman=s.doorman)
         timing = paced.run(n, clock.to_perf(remote_session.start), stop)
     finally:
         for loop in opened:

@@ -61,8 +61,9 @@ class ServeOptions:
     impairments: the receiving end's emulated channel in place of the one the config gives
         (None: the config's)
     connect_timeout: how long a connecting side tries to reach the listener [s]
-    peer_timeout: how long to wait for the peer once the transport is open [s] (None: as
-        long as it takes, for a listener)
+    peer_timeout: how long to wait for the peer once the transport is open [s]: for its
+        subscriber, and on the robot side also for an operator who opens a session (None: as
+        long as it takes, for a listener; 10 s for a connecting side)
     tls: the PEM files of a ``tls/`` endpoint (Zenoh's own TLS; None: none)
     priority: "realtime" (the loop thread at a real-time policy where the system allows it,
         :mod:`lagless.priority`) or "normal"
@@ -109,6 +110,7 @@ def resolve_options(
     tls_certificate: Path | None = None,
     tls_key: Path | None = None,
     priority: str = "realtime",
+    wait: float | None = None,
 ) -> ServeOptions:
     """:class:`ServeOptions` from command-line values; a bad one is a one-line
     :class:`~lagless.errors.ConfigError`. The key file is read here (and never shown)."""
@@ -160,4 +162,5 @@ def resolve_options(
         out=out,
         tls=tls,
         priority=priority,
+        peer_timeout=wait,
     )

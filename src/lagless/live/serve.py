@@ -148,6 +148,7 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
             how = "listening on" if options.mode == "listen" else "connected to"
             log(f"{name}: {how} {pipe.endpoint}, session {options.session!r}: waiting for the peer")
             timeout = options.peer_timeout if options.mode == "listen" else (options.peer_timeout or 10.0)
+            clock = SessionClock()
             if not _wait_for_peer(pipe, stop, timeout):
                 log(f"{name}: stopped before the session started")
                 return None
@@ -158,8 +159,10 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
                 config=options.agreed(),
                 capabilities=entry.capabilities(config, side),
                 psk=options.psk,
-                clock=(clock := SessionClock()),
+                clock=clock,
                 stop=stop,
+                wait_until=timeout,  # the clock started with the wait
+                log=log,
             )
             if session is None:
                 log(f"{name}: stopped before the session started")
@@ -172,7 +175,7 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
                 f"running {duration:g} s"
             )
             endpoint.pipe.start = session.start
-            endpoint.open(session.loop_keys, side, max_age=freshness_limit(inbound))
+            endpoint.open(session.loop_keys, side, max_age=freshness_limit(inbound), doorman=session.doorman)
 
             def on_poll(done: int) -> None:
                 line = status.poll(done)
@@ -261,6 +264,8 @@ def live_metrics(timing: RunTiming, endpoint: LoopEndpoint, session: LiveSession
     out["handshake_round_trip_s"] = hs.round_trip
     out["handshake_rejected"] = session.rejected  # a stranger's packets, dropped
     out["handshake_plain_hellos"] = session.plain_hellos
+    if session.doorman is not None:  # the robot side's
+        out["late_operators_refused"] = session.doorman.refused
     received = endpoint.received
     out["one_way_delay_mean_s"] = endpoint.delay_sum / received if received else math.nan
     out["one_way_delay_max_s"] = endpoint.delay_max if received else math.nan

@@ -3,34 +3,39 @@
 :func:`open_session` runs, in order, before either side's loop starts:
 
 1. the handshake of :mod:`lagless.link.handshake`: protocol versions, roles, scenario,
-   config digest, device capabilities, and the clock offset; a mismatch ends both sides
-   with the same one line (:class:`~lagless.link.HandshakeError`). With a pre-shared key
-   every handshake message is sealed (ChaCha20-Poly1305, keys from the pre-shared key alone,
-   one per direction): a message that fails is dropped and counted, never acted on or
-   printed, so a stranger can neither read the config nor refuse, answer or steer the
-   session. The robot side cannot tell a peer with another key from a stranger, so it does
-   not end on such messages; it answers a plain (unauthenticated) Hello with a plain
-   refusal naming the mismatch, for that operator's side to end with, and waits on;
+   config digest, device capabilities, and the clock offset; a mismatch ends the
+   operator's side with one line (:class:`~lagless.link.HandshakeError`). With a
+   pre-shared key every handshake message is sealed under it (ChaCha20-Poly1305 under a
+   fresh salt per handshake, :mod:`lagless.link.handshake_seal`): a message that fails is
+   dropped and counted, never acted on or printed, so a stranger can neither read the
+   config nor refuse, answer or steer the session. The robot side cannot tell a peer with
+   another key from a stranger, so it does not end on such messages; it answers a plain
+   (unauthenticated) Hello with a plain refusal naming the mismatch, for that operator's
+   side to end with;
 2. with a pre-shared key, two sets of session keys from it and the handshake's nonces
    (HKDF-SHA256, :func:`~lagless.link.derive_session_keys`), one for the start agreement,
    one for the loop, so that no packet of one phase is ever accepted in the other;
 3. the start agreement of :mod:`lagless.live.start`, sealed with the first set: the instant
    of tick 0, on this side's clock. It doubles as the key confirmation: the operator's side,
    receiving :data:`KEY_MISMATCH_PACKETS` packets (handshake or start) that fail
-   authentication and none that passes, ends with a one-line
+   authentication over :data:`KEY_MISMATCH_TIME` and none that passes, ends with a one-line
    :class:`~lagless.errors.LinkError` naming the key mismatch; the robot side, which cannot
    tell such a peer from a stranger, does not end on it.
 
-The handshake keeps answering its peer until the loop starts, so a peer whose last
-handshake packet was lost can finish. Times are this side's :class:`SessionClock` [s].
+The robot side waits for a valid operator: an attempt that fails for any reason is begun
+afresh, until the robot side's own wait is over (:func:`open_session`); while its loop runs,
+its :class:`~lagless.live.doorman.Doorman` refuses any other operator. The handshake keeps
+answering its peer until the loop starts, so a peer whose last handshake packet was lost
+can finish. Times are this side's :class:`SessionClock` [s].
 Nothing is printed and no key is shown: keys are :class:`~lagless.link.SecretBytes`.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,21 +52,22 @@ from lagless.link import (
     derive_session_keys,
     is_handshake_message,
 )
-from lagless.link.handshake import Hello, Refusal, RefusalReason, decode_handshake
+from lagless.link.handshake import Hello, RefusalReason, decode_handshake
+from lagless.link.handshake_seal import HandshakeOpener, HandshakeSealer
+from lagless.live.doorman import Doorman, plain_refusal
 from lagless.live.start import StartAgreement
 from lagless.messages import Message, Packet, StartSync, decode, encode
 
-__all__ = ["KEY_MISMATCH_PACKETS", "LiveSession", "SessionClock", "open_session"]
+__all__ = ["KEY_MISMATCH_PACKETS", "KEY_MISMATCH_TIME", "LiveSession", "SessionClock", "open_session"]
 
 KEY_MISMATCH_PACKETS = 3
 """Packets from the peer that fail authentication, with none passing, that prove a key mismatch."""
+KEY_MISMATCH_TIME = 1.0
+"""How long [s] from the first failed packet, with none passing, before a key mismatch is
+concluded: a robot side in a session with another operator sends its loop's packets (which
+fail) at once, and its sealed refusal within a few tens of milliseconds."""
 
 _POLL = 0.001  # [s] between two looks at the pipe
-_ANY_AGE = 1e9  # [s]: no freshness check on handshake packets (the clocks are not compared yet)
-_HANDSHAKE_NONCES = (
-    b"lagless live handshake: local".ljust(32, b"."),
-    b"lagless live handshake: remote".ljust(32, b"."),
-)
 _HANDSHAKE_CONTEXT = b"lagless live v1 handshake"
 _LINGER = 0.3  # [s] a side that fails keeps answering, so that the peer learns why
 _EARLY = 64  # sealed packets kept while the keys are not known yet
@@ -91,6 +97,8 @@ class LiveSession:
     rejected: packets of the opening that no key opened (a stranger's, or a peer's with
         another key), dropped
     plain_hellos: unauthenticated Hellos that a keyed side refused
+    doorman: the robot side's :class:`~lagless.live.doorman.Doorman`, which refuses the
+        operators who come while the session runs (None on the operator's side)
     """
 
     handshake: HandshakeResult
@@ -98,6 +106,7 @@ class LiveSession:
     start: float
     rejected: int = 0
     plain_hellos: int = 0
+    doorman: Doorman | None = None
 
 
 def _context(phase: str, hs: Handshake) -> bytes:
@@ -105,12 +114,22 @@ def _context(phase: str, hs: Handshake) -> bytes:
 
 
 class _Conversation:
-    """The packets of the session's opening over one pipe: handshake messages (sealed with
-    the handshake keys when there is a pre-shared key), and StartSync messages, sealed with
-    the start keys when there are keys."""
+    """The packets of the session's opening over one pipe: handshake messages (sealed under
+    the pre-shared key, :mod:`lagless.link.handshake_seal`, when there is one), and
+    StartSync messages, sealed with the start keys when there are keys.
+
+    rejected, plain_hellos: the counts of an earlier attempt to carry on from
+    """
 
     def __init__(
-        self, pipe: PacketPipe, clock: SessionClock, handshake: Handshake, psk: bytes | None, role: str
+        self,
+        pipe: PacketPipe,
+        clock: SessionClock,
+        handshake: Handshake,
+        psk: bytes | None,
+        role: str,
+        rejected: int = 0,
+        plain_hellos: int = 0,
     ) -> None:
         self.pipe = pipe
         self.clock = clock
@@ -118,21 +137,21 @@ class _Conversation:
         self.role = role
         self.sealer: PacketSealer | None = None
         self.opener: PacketOpener | None = None
-        self.hs_sealer: PacketSealer | None = None
-        self.hs_opener: PacketOpener | None = None
+        self.hs_sealer: HandshakeSealer | None = None
+        self.hs_opener: HandshakeOpener | None = None
         if psk is not None:
-            send, receive = derive_session_keys(psk, *_HANDSHAKE_NONCES, _HANDSHAKE_CONTEXT).for_side(role)
-            self.hs_sealer = PacketSealer(send)
-            self.hs_opener = PacketOpener(receive, max_age=_ANY_AGE, max_future=_ANY_AGE)
-        self.rejected = 0  # packets that no key opened and that were not a plain handshake
-        self.plain_hellos = 0  # unauthenticated Hellos a keyed side answered with a refusal
+            self.hs_sealer = HandshakeSealer(psk, role, _HANDSHAKE_CONTEXT)
+            self.hs_opener = HandshakeOpener(psk, role, _HANDSHAKE_CONTEXT)
+        self.rejected = rejected  # packets that no key opened and that were not a plain handshake
+        self.plain_hellos = plain_hellos  # unauthenticated Hellos a keyed side answered with a refusal
         self.secure = False
+        self.first_failure: float | None = None  # when the first packet failed authentication [s]
         self._plain_seq = 0
         self._sealed_seq = 0
-        self._early: list[bytes] = []  # sealed packets that came before the keys
+        self.early: list[bytes] = []  # packets that may be sealed with keys not known yet
 
     def send_plain(self, message: Message, now: float) -> None:
-        """Send a handshake message: sealed with the handshake key, if there is one."""
+        """Send a handshake message: sealed under the pre-shared key, if there is one."""
         data = encode(message, self._plain_seq, now)
         self._plain_seq += 1
         self.pipe.send_bytes(self.hs_sealer.seal(data) if self.hs_sealer is not None else data, now)
@@ -141,23 +160,18 @@ class _Conversation:
         """A keyed side's answer to an unauthenticated Hello: a plain refusal naming the
         mismatch (the operator's side ends with it); nothing else follows from it."""
         self.plain_hellos += 1
-        text = "config mismatch in 1 parameter(s): live.authenticated (this side has a --key-file)"
-        refusal = Refusal(RefusalReason.CONFIG, hello.nonce, text)
-        self.pipe.send_bytes(encode(refusal, 0, now), now)
+        self.pipe.send_bytes(encode(plain_refusal(hello), 0, now), now)
 
     def _open_handshake(self, data: bytes, now: float) -> Packet | None:
-        """The handshake packet in ``data`` (opened with the handshake key when there is one),
-        or None."""
-        if self.hs_opener is None:
-            try:
-                return decode_handshake(data)
-            except DecodeError:
+        """The handshake packet in ``data`` (opened under the pre-shared key when there is
+        one), or None."""
+        if self.hs_opener is not None:
+            inner = self.hs_opener.open(data, now)
+            if inner is None:
                 return None
-        inner = self.hs_opener.open(data, now)
-        if inner is None:
-            return None
+            data = inner
         try:
-            return decode_handshake(inner)
+            return decode_handshake(data)
         except DecodeError:
             return None
 
@@ -172,8 +186,8 @@ class _Conversation:
         found: list[StartSync] = []
         hs = self.handshake
         arrived = self.pipe.receive_bytes(now)
-        if self.opener is not None and self._early:
-            arrived, self._early = self._early + arrived, []
+        if self.opener is not None and self.early:
+            arrived, self.early = self.early + arrived, []
         for data in arrived:
             packet = self._open_handshake(data, now)
             if packet is not None:
@@ -191,8 +205,8 @@ class _Conversation:
                     self._answer_plain_hello(plain.message, now)  # an --insecure operator
                     continue
             if self.opener is None:
-                if len(self._early) < _EARLY:
-                    self._early.append(data)  # the peer has its keys already: look again later
+                if len(self.early) < _EARLY:
+                    self.early.append(data)  # the peer has its keys already: look again later
                 else:
                     self.rejected += 1
                 continue
@@ -211,6 +225,10 @@ class _Conversation:
         return found
 
 
+class _WaitOver(Exception):
+    """The robot side's wait for an operator is over."""
+
+
 def open_session(
     pipe: PacketPipe,
     *,
@@ -223,6 +241,8 @@ def open_session(
     stop: threading.Event,
     timeout: float = 10.0,
     ready_ahead: float = 0.02,
+    wait_until: float | None = None,
+    log: Callable[[str], None] | None = None,
 ) -> LiveSession | None:
     """Open the session of ``role`` ("local" or "remote") over ``pipe`` (the module notes
     give the steps); returns ``ready_ahead`` [s] before tick 0 is due (wait for it with
@@ -233,22 +253,60 @@ def open_session(
     psk: the pre-shared key (None: unauthenticated, both sides must say so in ``config``)
     timeout: the handshake's, and again the start agreement's, limit [s]
 
-    Raises :class:`~lagless.link.HandshakeError` or :class:`~lagless.errors.LinkError` with
-    one line naming what failed.
+    The operator's side ("local") makes one attempt; a failure raises
+    :class:`~lagless.link.HandshakeError` or :class:`~lagless.errors.LinkError` with one
+    line naming it. The robot side ("remote") keeps waiting for a valid operator: an attempt
+    that fails (no answer, a peer that stops halfway, a Hello it refuses, no authenticated
+    start) is said in one line to ``log`` (a line once, however often it repeats) and
+    begun afresh, with a new nonce, until ``clock`` reads ``wait_until`` [s] (None: until
+    ``stop``); then a :class:`~lagless.errors.LinkError` names the last failure.
     """
-    hs = Handshake(role, scenario, dict(config), capabilities, timeout=timeout, retry_interval=0.1)
-    talk = _Conversation(pipe, clock, hs, psk, role)
+    if role != "remote":
+        hs = Handshake(role, scenario, dict(config), capabilities, timeout=timeout, retry_interval=0.1)
+        talk = _Conversation(pipe, clock, hs, psk, role)
+        return _attempt(talk, psk, stop, timeout, ready_ahead, math.inf)
+    give_up = math.inf if wait_until is None else wait_until
+    last = ""
+    rejected = plain_hellos = 0
+    while True:
+        hs = Handshake(role, scenario, dict(config), capabilities, timeout=timeout, retry_interval=0.1)
+        talk = _Conversation(pipe, clock, hs, psk, role, rejected, plain_hellos)
+        try:
+            return _attempt(talk, psk, stop, timeout, ready_ahead, give_up)
+        except _WaitOver:
+            why = f"; the last attempt: {last}" if last else ""
+            raise LinkError(f"no operator opened a session within {give_up:g} s{why}") from None
+        except LinkError as failed:  # a HandshakeError too
+            if str(failed) != last and log is not None:
+                log(f"lagless serve remote: an opening failed ({failed}); waiting for an operator")
+            last = str(failed)
+        # what waited for keys that never came was a stranger's (or a failed peer's): rejected
+        rejected, plain_hellos = talk.rejected + len(talk.early), talk.plain_hellos
+
+
+def _attempt(
+    talk: _Conversation,
+    psk: bytes | None,
+    stop: threading.Event,
+    timeout: float,
+    ready_ahead: float,
+    give_up: float,
+) -> LiveSession | None:
+    """One attempt at the opening; raises :class:`_WaitOver` at clock time ``give_up`` [s]."""
+    hs, role, clock = talk.handshake, talk.role, talk.clock
     while hs.result is None:
         if stop.is_set():
             return None
+        if clock() > give_up:
+            raise _WaitOver
         talk.pump(clock())
-        mismatch = _key_mismatch(talk.hs_opener, role, "handshake packets")
+        mismatch = _key_mismatch(talk, talk.hs_opener, "handshake packets")
         if mismatch:
             raise LinkError(mismatch)
         time.sleep(_POLL)
     result = hs.result
     if not result.ok:
-        if result.reason is not RefusalReason.TIMEOUT:
+        if result.reason is not RefusalReason.TIMEOUT and role == "local":
             _linger(talk, stop)
         raise HandshakeError(result.error, result.reason or RefusalReason.TIMEOUT)
     loop_keys = None
@@ -263,10 +321,15 @@ def open_session(
             receive_key, max_age=2.0 + result.round_trip, clock_offset=result.clock_offset
         )
         talk.secure = True
-    start = _agree_start(talk, role, result, stop, timeout, ready_ahead)
+        talk.first_failure = None  # the start keys' failures count afresh
+    start = _agree_start(talk, role, result, stop, timeout, ready_ahead, give_up)
     if start is None:
         return None
-    return LiveSession(result, loop_keys, start, talk.rejected, talk.plain_hellos)
+    doorman = None
+    if role == "remote":
+        assert result.peer is not None
+        doorman = Doorman(talk.pipe, psk, result.peer.nonce, _HANDSHAKE_CONTEXT)
+    return LiveSession(result, loop_keys, start, talk.rejected, talk.plain_hellos, doorman)
 
 
 def _agree_start(
@@ -276,6 +339,7 @@ def _agree_start(
     stop: threading.Event,
     timeout: float,
     ready_ahead: float,
+    give_up: float,
 ) -> float | None:
     clock = talk.clock
     agreement = StartAgreement(role, result.clock_offset, result.round_trip)
@@ -284,11 +348,13 @@ def _agree_start(
         if stop.is_set():
             return None
         now = clock()
+        if now > give_up:
+            raise _WaitOver
         for message in talk.pump(now):
             agreement.on_message(message, now)
         for message in agreement.step(now):
             talk.send_start(message, now)
-        mismatch = _key_mismatch(talk.opener, role, "packets")
+        mismatch = _key_mismatch(talk, talk.opener, "packets")
         if mismatch:
             _linger(talk, stop, agreement)  # so that the peer sees enough of it, too
             raise LinkError(mismatch)
@@ -301,15 +367,21 @@ def _agree_start(
         time.sleep(_POLL)
 
 
-def _key_mismatch(opener: PacketOpener | None, role: str, what: str) -> str:
+def _key_mismatch(talk: _Conversation, opener: PacketOpener | HandshakeOpener | None, what: str) -> str:
     """The line naming a key mismatch, if ``opener``'s counts prove one (``what`` packets
-    from the peer failed authentication, none passed), else "". Only the operator's side
-    ends on it: the robot side cannot tell a peer with another key from a stranger."""
-    if opener is None or role != "local":
+    from the peer failed authentication for :data:`KEY_MISMATCH_TIME`, none passed), else "".
+    Only the operator's side ends on it: the robot side cannot tell a peer with another key
+    from a stranger."""
+    if opener is None or talk.role != "local":
         return ""
     st = opener.stats
     failed = st.forged + st.truncated
-    if st.accepted == 0 and failed >= KEY_MISMATCH_PACKETS:
+    if st.accepted or not failed:
+        return ""
+    now = talk.clock()
+    if talk.first_failure is None:
+        talk.first_failure = now
+    if failed >= KEY_MISMATCH_PACKETS and now - talk.first_failure >= KEY_MISMATCH_TIME:
         return (
             f"key mismatch: {failed} {what} from the peer failed authentication and none passed; "
             "both sides must use the same --key-file"
