@@ -1,11 +1,13 @@
 """Helpers of the tests that run ``lagless serve`` as real processes: a free port, a key
-file, one served side with its output in files."""
+file, one served side with its output in files, a pair of them."""
 
 from __future__ import annotations
 
 import socket
 import subprocess
 import sys
+import time
+from collections.abc import Sequence
 from pathlib import Path
 
 
@@ -55,3 +57,16 @@ class Served:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(5)
+
+
+def serve_pair(
+    tmp: Path,
+    common: list[str],
+    remote: Sequence[str] = (),
+    local: Sequence[str] = (),
+    scenario: str = "direct",
+) -> tuple[Served, Served]:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    r = Served(tmp, "remote", ["--listen", endpoint, *common, *remote], scenario)
+    time.sleep(0.3)  # the connector retries anyway; this only saves it a few tries
+    return r, Served(tmp, "local", ["--connect", endpoint, *common, *local], scenario)

@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import signal
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,11 +17,11 @@ from lagless.cli import main
 from lagless.config import apply_overrides
 from lagless.link import ChannelConfig, ChannelStats, SimulatedLink
 from lagless.live.loop_link import HOLD_LIMIT, LoopPipe
-from lagless.live.merge import load_side, merge_sides
+from lagless.live.merge import merge_sides
 from lagless.live.start import StartAgreement
 from lagless.messages import Heartbeat, StartSync, encode
 from lagless.systems.direct.scenario import DirectScenario
-from served import Served, free_port, key_file
+from served import Served, key_file, serve_pair
 
 # These runs are paced by the wall clock on a machine shared with other work: a stall of the
 # machine (not of the code) can shift a packet by a few ticks. A failure is run again, at
@@ -45,19 +44,6 @@ OPEN_LIMITS = (
     "safety.limits.max_acceleration=1000",
     "safety.limits.max_force=100",
 )
-
-
-def serve_pair(
-    tmp: Path,
-    common: list[str],
-    remote: Sequence[str] = (),
-    local: Sequence[str] = (),
-    scenario: str = "direct",
-) -> tuple[Served, Served]:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    r = Served(tmp, "remote", ["--listen", endpoint, *common, *remote], scenario)
-    time.sleep(0.3)  # the connector retries anyway; this only saves it a few tries
-    return r, Served(tmp, "local", ["--connect", endpoint, *common, *local], scenario)
 
 
 def serve_to_end(tmp: Path, common: list[str], scenario: str = "direct") -> tuple[Served, Served]:
@@ -457,65 +443,6 @@ def test_sigterm_and_ctrl_c_end_both_sides_cleanly(tmp_path: Path) -> None:
         m = metrics(folder)
         assert 1000 <= m["ticks_run"] < 60_000
         assert (folder / "run.mcap").stat().st_size > 0
-
-
-LOSS_DURATION = 8.0  # [s] of the local side's run; the robot side is lost at about 2.5 s
-
-
-@pytest.mark.usefixtures("zenoh_needed")
-@pytest.mark.parametrize("how", ["kill", "freeze"])
-def test_the_operators_force_fades_out_when_the_robot_side_is_lost(tmp_path: Path, how: str) -> None:
-    """The robot side of ``direct`` killed (SIGKILL) or frozen for 2 s (SIGSTOP, then SIGCONT)
-    mid-run, the operator pressing on the wall: the local side finds the link down within the
-    0.25 s timeout, the displayed force is under 0.1 N by the timeout plus the 0.2 s fade, the
-    run stays stable, and (frozen) the force comes back without a jump."""
-    key = key_file(tmp_path / "psk.key", 5)
-    common = [
-        "--duration",
-        str(LOSS_DURATION),
-        "--key-file",
-        str(key),
-        "--seed",
-        "0",
-        "--set",
-        ROBUST_OPERATOR,
-    ]
-    remote, local = serve_pair(tmp_path, common, [], ["--out", str(tmp_path / "l")])
-    try:
-        deadline = time.monotonic() + START_TIMEOUT
-        while f"{local.side} t=2.0 s" not in local.stderr:
-            assert time.monotonic() < deadline, remote.stderr + local.stderr
-            assert remote.proc.poll() is None and local.proc.poll() is None, remote.stderr + local.stderr
-            time.sleep(0.05)
-        time.sleep(0.5)
-        if how == "kill":
-            remote.proc.kill()
-        else:
-            remote.proc.send_signal(signal.SIGSTOP)
-            time.sleep(2.0)
-            remote.proc.send_signal(signal.SIGCONT)
-        assert local.wait(START_TIMEOUT) == 0, local.stderr
-    finally:
-        remote.kill()
-        local.kill()
-    side = load_side(tmp_path / "l")
-    m, series, t = side.metrics, side.series, side.time
-    down = series["link_down"] > 0.5
-    force = np.linalg.norm(series["display_force"], axis=1)
-    lost = int(np.argmax(down))  # the first tick the link counted as down
-    faded = lost + round(0.2 / 1e-3) + 1
-    print(how, {"down_at_s": t[lost], "force_before_N": force[lost - 1], "down_s": m["link_down_time_s"]})
-    print("energy generated", m["energy_generated_J"])
-    assert down.any() and m["link_losses"] >= 1
-    assert force[lost - 1] > 0.5  # pressing on the wall when the robot side was lost
-    assert force[faded:][down[faded:]].max(initial=0.0) < 0.1
-    assert m["stable"] is True
-    assert "link down" in local.stderr
-    if how == "freeze":
-        assert not down[-1] and series["force_weight"][-1] == 1.0  # back, whole, once it resumed
-        assert (
-            np.abs(np.diff(force)).max() < 12.0 * 1e-3 / 0.2 + 0.5
-        )  # no jump: the ramp, plus the contact's own
 
 
 # -- refusals before anything opens ----------------------------------------------------------------

@@ -65,8 +65,8 @@ class LocalLoop:
         self.endpoint = endpoint
         self.half: LocalHalf = entry.build_local(config, endpoint, rngs, True)
         self.watch = self.half.local.watch_link(link_loss)
-        self.layout = {**self.half.layout, "link_down": 1, "force_weight": 1}
-        self.units = {"link_down": "-", "force_weight": "-"}  # of the series added here
+        self.layout = {**self.half.layout, "link_down": 1, "force_weight": 1, "last_heard": 1}
+        self.units = {"link_down": "-", "force_weight": "-", "last_heard": "s"}  # of the series added here
         self.heartbeats = 0
 
     def _beat(self, tick: int, t: float) -> None:
@@ -80,7 +80,7 @@ class LocalLoop:
 
     def row(self) -> list[float]:
         watch = self.watch
-        return [*self.half.row(), float(watch.down), watch.weight]
+        return [*self.half.row(), float(watch.down), watch.weight, self.endpoint.heard_at]
 
     def finish(self, series: dict[str, np.ndarray]) -> None:
         self.half.finish(series)

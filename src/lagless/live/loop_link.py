@@ -179,6 +179,12 @@ class LoopEndpoint:
         return inner.auth_stats if isinstance(inner, AuthenticatedEndpoint) else AuthStats()
 
     @property
+    def heard_at(self) -> float:
+        """The loop time of the last packet accepted [s] (-1 before the first): recorded as
+        the sides' ``last_heard`` series, from which a watchdog's reaction is measured."""
+        return self.last_heard if self.received else -1.0
+
+    @property
     def highest_accepted(self) -> int:
         """The highest sequence number the opener accepted (-1 before the first, and when
         not authenticated)."""

@@ -69,8 +69,8 @@ class RemoteLoop:
             self.safe = SafeCommandedSide(side, safety, drive_messages=entry.drive_messages)
         else:
             self.safe = SafeRemoteSide(self.half.remote, safety)
-        self.layout = {**self.half.layout, "safety_state": 1, "drive_force": 3}
-        self.units = {"safety_state": "-", "drive_force": "N"}  # of the series added here
+        self.layout = {**self.half.layout, "safety_state": 1, "drive_force": 3, "last_heard": 1}
+        self.units = {"safety_state": "-", "drive_force": "N", "last_heard": "s"}  # of the series added here
         self.heartbeats = 0
 
     def _beat(self, tick: int, t: float) -> None:
@@ -86,7 +86,7 @@ class RemoteLoop:
 
     def row(self) -> list[float]:
         safe = self.safe
-        return [*self.half.row(), float(safe.state), *safe.force]
+        return [*self.half.row(), float(safe.state), *safe.force, self.endpoint.heard_at]
 
     def finish(self, series: dict[str, np.ndarray]) -> None:
         self.half.finish(series)
