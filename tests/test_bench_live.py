@@ -24,11 +24,14 @@ def test_the_table_shows_every_run() -> None:
         "remote": row,
         "normal_priority": {"local": row, "remote": row},
         "xu_exploration": {"local": row, "remote": row},
+        "xu_perception_in_loop": {"local": row, "remote": row},
         "target": {"text": "local p99 < 0.5 ms, < 0.1 % missed", "met": False},
+        "robot_target": {"text": "xu_exploration's robot loop < 1 % missed", "met": True},
         "transport": {"p50_us": 260.0, "p99_us": 640.0, "sent": 3000, "received": 3000},
     }
     console = Console(record=True, width=200)
     print_live(console, rows)
     text = console.export_text()
     assert "the machine's floor" in text and "--priority normal" in text and "xu_exploration" in text
-    assert text.count("0.20 %") == 7
+    assert "robot loop < 1 % missed, met: yes" in text
+    assert text.count("0.20 %") == 9 and "perception=loop (baseline)" in text

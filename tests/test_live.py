@@ -174,10 +174,11 @@ def test_point_cloud_mmt_runs_live_and_estimates_like_the_simulated_run(tmp_path
     within 5 % (and 15 % of the truth), the time in contact within 0.3 s.
 
     Tolerances, and why: the remote side's ToF pipeline (a ray cast, the median and the
-    temporal filters every 20 ms) takes more than a tick in free space, so that loop runs
-    behind and catches up once in contact; the depth maps it sends are those of a slightly
-    different path, and fewer of them. The estimate, made in contact, is not affected much;
-    the touch-down time moves by some ticks."""
+    temporal filters, some 6-8 ms a frame) runs in a process of its own, and the robot's
+    loop takes each map when it is ready, a frame or two later than the simulated run does;
+    the maps it sends are those of slightly different instants, and may be fewer. The
+    estimate, made in contact, is not affected much; the touch-down time moves by some
+    ticks."""
     key = key_file(tmp_path / "psk.key", 9)
     settings = [f"duration={XU_DURATION}", "wave_comparison=false"]
     common = ["--duration", str(XU_DURATION), "--key-file", str(key), "--seed", "0"]
@@ -192,6 +193,7 @@ def test_point_cloud_mmt_runs_live_and_estimates_like_the_simulated_run(tmp_path
     sim: dict[str, Any] = dict(scenario.run(config, seed=0).metrics)
     k_live, k_sim = r["stiffness_estimates"]["book_mean"], sim["stiffness_estimates"]["book_mean"]
     print({"k": (k_sim, k_live), "contact": (sim["contact_time_s"], r["contact_time_s"])})
+    print({"geometry_frames": (sim["geometry_frames"], r["geometry_frames"])})
     print({side: (m["lateness_p99_s"], m["missed_share"]) for side, m in (("remote", r), ("local", lo))})
     if lo["missed_share"] > 0.05:  # the machine stalled the haptic loop: no verdict (see above)
         pytest.skip("the machine was too busy for a paced run (local missed > 5 % of ticks)")
@@ -200,7 +202,8 @@ def test_point_cloud_mmt_runs_live_and_estimates_like_the_simulated_run(tmp_path
     assert lo["max_operator_force_N"] <= 12.0 + 1e-9  # the Omega.6's peak force
     assert lo["heartbeats_sent"] == 20 * XU_DURATION
     # the robot's site: geometry went out in free space, k and µ in contact
-    assert r["geometry_frames"] >= 3 and r["property_updates"] >= 1 and r["frame_errors"] == 0
+    assert r["geometry_frames"] >= max(3, sim["geometry_frames"] // 2)
+    assert r["property_updates"] >= 1 and r["frame_errors"] == 0
     assert within(k_live, k_sim, 0.05) and within(k_live, 1400.0, 0.15)
     assert abs(r["contact_time_s"] - sim["contact_time_s"]) <= 0.3
     assert r["heartbeats_sent_backward"] == 20 * XU_DURATION

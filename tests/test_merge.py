@@ -145,8 +145,8 @@ def test_each_scenarios_merged_halves_give_its_simulated_joint_metrics(name: str
     plan = get_servable(name)
     built: dict[str, Any] = {}
 
-    def remote(config: Any, endpoint: Any, rngs: Any) -> Any:
-        built["remote"] = plan.build_remote(config, endpoint, rngs)
+    def remote(config: Any, endpoint: Any, rngs: Any, live: bool) -> Any:
+        built["remote"] = plan.build_remote(config, endpoint, rngs, live)
         return built["remote"]
 
     def local(config: Any, endpoint: Any, rngs: Any, live: bool) -> Any:

@@ -4,6 +4,7 @@ the camera and the plane search give in this process, in order, and fails loudly
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -89,3 +90,27 @@ def test_a_closed_worker_hands_its_process_to_the_next() -> None:
     finally:
         second.close()
     assert process in worker_module._idle
+
+
+def test_ready_says_without_waiting_when_a_result_has_come() -> None:
+    """``ready`` is false with nothing pending, turns true once the oldest call's result has
+    come (the set-up's reply read on the way), and ``collect`` then gives that result; a
+    second call's readiness is its own."""
+    from lagless.systems.pointcloud.cloud_model import _TreeNode
+
+    points = np.random.default_rng(0).uniform(size=(2000, 3))
+    worker = worker_module.NodeWorker("KD-tree", _TreeNode)
+    try:
+        assert not worker.ready()
+        for k in range(2):
+            worker.submit(points[: 1000 * (k + 1)])
+            looks = 0
+            while not worker.ready():
+                looks += 1
+                assert looks < 100_000, "no result within about 10 s"
+                time.sleep(1e-4)
+            assert worker.ready() and worker.pending == 1  # it stays ready until collected
+            assert worker.collect().n == 1000 * (k + 1)
+            assert not worker.ready()
+    finally:
+        worker.close()

@@ -298,7 +298,8 @@ class Plan:
     name: the scenario's registered name
     streams: seed → the run's :class:`Streams`
     link_configs: config → the (forward, backward) channels
-    build_remote: (config, endpoint, remote streams) → the remote half
+    build_remote: (config, endpoint, remote streams, live) → the remote half; ``live`` is true
+        in a live run whose robot side keeps slow work (perception) off its control loop
     build_local: (config, endpoint, local streams, live) → the local half; ``live`` is true
         in a live run, where the half may move slow work off the haptic loop
     capabilities: (config, side) → what the side's device can do, for the handshake
@@ -322,7 +323,7 @@ class Plan:
     name: str
     streams: Callable[[int], Streams]
     link_configs: Callable[[Any], tuple[ChannelConfig, ChannelConfig]]
-    build_remote: Callable[[Any, Endpoint, tuple[np.random.Generator, ...]], RemoteHalf]
+    build_remote: Callable[[Any, Endpoint, tuple[np.random.Generator, ...], bool], RemoteHalf]
     build_local: Callable[[Any, Endpoint, tuple[np.random.Generator, ...], bool], LocalHalf]
     capabilities: Callable[[Any, str], Capabilities]
     remote_metrics: MetricsFn
@@ -350,7 +351,7 @@ def run_plan(
     are the halves', the joint ones, the extra ones, the link's and the run's timing."""
     streams = plan.streams(seed)
     link = SimulatedLink(*plan.link_configs(config), streams.link)
-    remote = plan.build_remote(config, link.remote, streams.remote)
+    remote = plan.build_remote(config, link.remote, streams.remote, False)
     local = plan.build_local(config, link.local, streams.local, False)
     run = run_sites(
         local,

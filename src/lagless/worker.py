@@ -4,7 +4,9 @@ a ToF camera and its filters) that runs beside the simulation or the control loo
 :class:`NodeWorker` starts (or reuses) a worker process, builds a *node* there with
 ``factory(*args)`` and serves calls of it one at a time, in order: :meth:`NodeWorker.submit`
 sends the arguments of a call, :meth:`NodeWorker.collect` returns the result of the oldest
-call not yet collected (waiting for it if it is not done). The node is a picklable
+call not yet collected (waiting for it if it is not done), and :meth:`NodeWorker.ready`
+says, without waiting, whether that result has come (a control loop that must not wait
+collects only then). The node is a picklable
 module-level class; everything it is given and returns crosses the process boundary by
 pickle, so the node shares nothing with its caller and a run stays reproducible: the same
 calls in the same order give the same results as the node would here.
@@ -20,6 +22,7 @@ from __future__ import annotations
 import atexit
 import os
 import pickle
+import select
 import struct
 import subprocess
 import sys
@@ -108,7 +111,8 @@ class _Process:
             raise LaglessError(f"cannot start a worker process: {exc}") from None
         assert self.popen.stdin is not None and self.popen.stdout is not None
         self.requests: IO[bytes] = self.popen.stdin
-        self.replies: IO[bytes] = self.popen.stdout
+        # Unbuffered, so that nothing is read ahead of a reply and select() tells the truth.
+        self.replies: IO[bytes] = os.fdopen(self.popen.stdout.fileno(), "rb", buffering=0, closefd=False)
 
     def alive(self) -> bool:
         return self.popen.poll() is None
@@ -125,6 +129,8 @@ class _Process:
             self.popen.kill()
             self.popen.wait()
         self.replies.close()
+        assert self.popen.stdout is not None
+        self.popen.stdout.close()
 
 
 _idle: list[_Process] = []
@@ -178,6 +184,18 @@ class NodeWorker:
         self._send(("call", args))
         self._unread += 1
         self._pending += 1
+
+    def ready(self) -> bool:
+        """Whether the oldest pending call's result has begun to arrive: :meth:`collect` then
+        waits only for the rest of that one message. Never waits itself."""
+        if self._pending == 0 or self._process is None:
+            return False
+        replies = self._process.replies
+        while select.select([replies], [], [], 0)[0]:
+            if self._unread == self._pending:
+                return True
+            self._reply("ready")  # the set-up's reply comes first
+        return False
 
     def collect(self) -> Any:
         """The result of the oldest call not yet collected (waits for it)."""

@@ -11,9 +11,12 @@
   at the local loop's real-time priority, for as long; what it misses is this machine's doing,
   not lagless's (a virtual machine's vCPU paused by its host shows here as in the live runs).
 * The same for the point-cloud MMT of ``xu_exploration`` (its whole 16.5 s exploration, at
-  its 1 s round trip), whose remote side runs the ToF pipeline and whose local side
-  decodes the depth maps in a thread beside the haptic loop and has the KD-trees built in a
-  worker process.
+  its 1 s round trip), whose remote side runs the ToF pipeline and the sent cloud's
+  KD-trees in processes of their own (the robot's loop never waits for them) and whose
+  local side decodes the depth maps in a thread beside the haptic loop and has the KD-trees
+  built in a worker process. Target for the robot's loop: < 1 % missed. Beside it, the
+  straightforward way as the baseline: the robot side's perception in its control loop's
+  ticks (``--set robot_site.perception=loop``).
 * The transport's latency: one-way, on loopback, between two
   :class:`~lagless.link.zenoh_pipe.ZenohPipe` in one process (one clock), for packets of a
   command's size sent at 1 kHz; p50 and p99.
@@ -44,6 +47,7 @@ __all__ = ["live_rows", "print_live", "transport_latency"]
 
 _LATENESS_P99_MS = 0.5
 _MISSED_SHARE = 0.001
+_ROBOT_MISSED_SHARE = 0.01  # the robot's loop of xu_exploration, while perception runs
 _PACKET = 97  # bytes: an authenticated operator command's size on the wire
 
 
@@ -160,15 +164,23 @@ def live_rows(seconds: float = 60.0) -> dict[str, Any]:
         sides = _serve_pair(seconds, Path(tmp) / "direct")
         normal = _serve_pair(seconds, Path(tmp) / "direct-normal", priority="normal")
         xu = _serve_pair(_XU_SECONDS, Path(tmp) / "xu", "xu_exploration", ("--set", "wave_comparison=false"))
+        inline = ("--set", "wave_comparison=false", "--set", "robot_site.perception=loop")
+        xu_inline = _serve_pair(_XU_SECONDS, Path(tmp) / "xu-inline", "xu_exploration", inline)
     rows: dict[str, Any] = {"seconds": seconds, "empty_loop": floor}
     for side, m in sides.items():
         rows[side] = _lateness(m)
     rows["normal_priority"] = {side: _lateness(m) for side, m in normal.items()}
     rows["xu_exploration"] = {side: _lateness(m) for side, m in xu.items()}
+    rows["xu_perception_in_loop"] = {side: _lateness(m) for side, m in xu_inline.items()}
     local = rows["local"]
     rows["target"] = {
         "text": f"local p99 < {_LATENESS_P99_MS:g} ms, < {100 * _MISSED_SHARE:g} % missed",
         "met": bool(local["lateness_p99_ms"] < _LATENESS_P99_MS and local["missed_share"] < _MISSED_SHARE),
+    }
+    robot = rows["xu_exploration"]["remote"]
+    rows["robot_target"] = {
+        "text": f"xu_exploration's robot loop < {100 * _ROBOT_MISSED_SHARE:g} % missed",
+        "met": bool(robot["missed_share"] < _ROBOT_MISSED_SHARE),
     }
     rows["transport"] = transport_latency()
     return rows
@@ -179,8 +191,8 @@ def print_live(console: Console, rows: dict[str, Any]) -> None:
     table = Table(
         title="live runs over Zenoh on loopback, both sides as processes",
         caption=(
-            f"target (direct's local loop): {rows['target']['text']}; "
-            f"met: {'yes' if rows['target']['met'] else 'no'}"
+            f"targets: direct's {rows['target']['text']}, met: {'yes' if rows['target']['met'] else 'no'}; "
+            f"{rows['robot_target']['text']}, met: {'yes' if rows['robot_target']['met'] else 'no'}"
         ),
     )
     for column in ("what", "p50", "p99", "max", "missed"):
@@ -193,6 +205,14 @@ def print_live(console: Console, rows: dict[str, Any]) -> None:
     ]
     runs += [
         (f"xu_exploration ({_XU_SECONDS:g} s)", side, rows["xu_exploration"][side])
+        for side in ("local", "remote")
+    ]
+    runs += [
+        (
+            f"xu_exploration ({_XU_SECONDS:g} s), robot_site.perception=loop (baseline)",
+            side,
+            rows["xu_perception_in_loop"][side],
+        )
         for side in ("local", "remote")
     ]
     for run, side, r in runs:

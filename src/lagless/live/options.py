@@ -5,7 +5,8 @@ The scenario's parameters are set as for a simulated run (``--delay``, ``--loss`
 of the remote side, are set with ``--set safety.NAME=VALUE`` (for example
 ``--set safety.watchdog.timeout=0.5``; see :class:`~lagless.safety.SafetyParams`), and the
 local side's fade on a lost link with ``--set link_loss.NAME=VALUE``
-(:class:`~lagless.local.LinkLossParams`).
+(:class:`~lagless.local.LinkLossParams`), and where the robot side's perception runs with
+``--set robot_site.perception=process|loop`` (:class:`RobotSiteParams`).
 
 Both sides must agree on everything in :meth:`ServeOptions.agreed`: the scenario's config,
 whether packets are authenticated, and the seed. The handshake compares its digest and
@@ -19,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lagless.config import apply_overrides, as_dict, group
+from lagless.config import apply_overrides, as_dict, group, param
 from lagless.errors import ConfigError
 from lagless.link import ChannelConfig, SecretBytes, load_key_file
 from lagless.link.zenoh_pipe import TlsConfig, key_expr, parse_endpoint
@@ -28,19 +29,34 @@ from lagless.local import LinkLossParams
 from lagless.priority import PRIORITIES
 from lagless.safety import SafetyParams
 
-__all__ = ["SIDES", "LiveParams", "ServeOptions", "resolve_options"]
+__all__ = ["SIDES", "LiveParams", "RobotSiteParams", "ServeOptions", "resolve_options"]
 
 SIDES = ("remote", "local")
 """The sides a process can serve."""
 
 
 @dataclass(frozen=True)
+class RobotSiteParams:
+    """How the robot side runs its work (``--set robot_site.NAME=VALUE``)."""
+
+    perception: str = param(
+        "process",
+        "-",
+        "where the robot side's perception runs: process (its own, off the control loop) or "
+        "loop (in the control loop's ticks, as the simulated run; the baseline)",
+        choices=("process", "loop"),
+    )
+
+
+@dataclass(frozen=True)
 class LiveParams:
-    """The live run's own parameters (``--set safety.NAME=VALUE``, ``--set link_loss.NAME=VALUE``):
-    the remote side's safety layer, the local side's reaction to a silent robot side."""
+    """The live run's own parameters (``--set safety.NAME=VALUE``, ``--set link_loss.NAME=VALUE``,
+    ``--set robot_site.NAME=VALUE``): the remote side's safety layer, the local side's reaction
+    to a silent robot side, where the robot side's perception runs."""
 
     safety: SafetyParams = group(SafetyParams)
     link_loss: LinkLossParams = group(LinkLossParams)
+    robot_site: RobotSiteParams = group(RobotSiteParams)
 
 
 @dataclass(frozen=True)
@@ -142,7 +158,8 @@ def resolve_options(
         raise ConfigError(
             "a tls/ endpoint needs --tls-root-ca (to connect) or --tls-cert and --tls-key (to listen)"
         )
-    ours = [s for s in settings if s.partition("=")[0].strip().startswith(("safety.", "link_loss."))]
+    own = ("safety.", "link_loss.", "robot_site.")
+    ours = [s for s in settings if s.partition("=")[0].strip().startswith(own)]
     theirs = [s for s in settings if s not in ours]
     for name, value in (("delay", delay), ("loss", loss), ("duration", duration)):
         if value is not None:

@@ -47,6 +47,9 @@ class RemoteLoop:
     endpoint: the remote side's loop endpoint
     rngs: the remote half's generators (:attr:`~lagless.run.Streams.remote`)
     safety: the safety layer's parameters
+    off_loop: the half's slow work (perception) off the control loop, in processes of its own
+        (the plan's ``build_remote`` is told ``live``); false: in the loop's ticks, as in the
+        simulated run (the baseline of ``lagless bench --live``)
     """
 
     side = "remote"
@@ -58,11 +61,13 @@ class RemoteLoop:
         endpoint: LoopEndpoint,
         rngs: tuple[np.random.Generator, ...],
         safety: SafetyParams,
+        *,
+        off_loop: bool = True,
     ) -> None:
         self.entry = entry
         self.config = config
         self.endpoint = endpoint
-        self.half: RemoteHalf = entry.build_remote(config, endpoint, rngs)
+        self.half: RemoteHalf = entry.build_remote(config, endpoint, rngs, off_loop)
         self.safe: SafeRemoteSide
         if entry.own_control:
             side = cast(CommandedSide, self.half.remote)

@@ -134,7 +134,8 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
         try:
             endpoint = LoopEndpoint(LoopPipe(pipe, inbound, rng))
             if side == "remote":
-                loop = RemoteLoop(entry, config, endpoint, own_rngs, options.live.safety)
+                off_loop = options.live.robot_site.perception == "process"
+                loop = RemoteLoop(entry, config, endpoint, own_rngs, options.live.safety, off_loop=off_loop)
             else:
                 loop = LocalLoop(entry, config, endpoint, own_rngs, options.live.link_loss)
             paced = PacedLoop(REMOTE_SPIN_S if side == "remote" else HAPTIC_SPIN_S)

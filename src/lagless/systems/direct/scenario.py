@@ -314,7 +314,7 @@ def direct_plan() -> Plan:
         name="direct",
         streams=direct_streams,
         link_configs=symmetric_channels,
-        build_remote=lambda config, endpoint, rngs: DirectRemoteHalf(config, endpoint, *rngs),
+        build_remote=lambda config, endpoint, rngs, live: DirectRemoteHalf(config, endpoint, *rngs),
         build_local=lambda config, endpoint, rngs, live: DirectLocalHalf(config, endpoint),
         capabilities=direct_capabilities,
         remote_metrics=lambda config, series: robot_metrics(series),

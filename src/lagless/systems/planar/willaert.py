@@ -126,7 +126,7 @@ def planar_plan(name: str, bilateral: bool) -> Plan:
         name=name,
         streams=planar_streams,
         link_configs=symmetric_channels,
-        build_remote=lambda config, endpoint, rngs: PlanarRemoteHalf(config, endpoint, *rngs),
+        build_remote=lambda config, endpoint, rngs, live: PlanarRemoteHalf(config, endpoint, *rngs),
         build_local=lambda config, endpoint, rngs, live: PlanarLocalHalf(config, endpoint, bilateral),
         capabilities=planar_capabilities,
         remote_metrics=planar_remote_metrics,

@@ -94,7 +94,7 @@ def xu_plan() -> Plan:
         name="xu_exploration",
         streams=xu_streams,
         link_configs=symmetric_channels,
-        build_remote=lambda config, endpoint, rngs: XuRemoteHalf(config, endpoint, *rngs),
+        build_remote=lambda config, endpoint, rngs, live: XuRemoteHalf(config, endpoint, *rngs, live=live),
         build_local=lambda config, endpoint, rngs, live: XuLocalHalf(config, endpoint, live=live),
         capabilities=xu_capabilities,
         remote_metrics=xu_remote_metrics,

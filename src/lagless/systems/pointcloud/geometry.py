@@ -32,8 +32,9 @@ The prefilter, ``prefilter``:
   not median-filtered, so the robot's flying pixels must be gone first, which the
   silhouette (known geometry, measured pose) does whatever depth the camera reports there.
 
-:class:`GeometryWorker` runs the same pipeline in a worker process (:mod:`lagless.worker`),
-one frame behind: a frame's map is collected at the next ToF frame.
+:class:`GeometryWorker` runs the same pipeline in a worker process (:mod:`lagless.worker`):
+in a simulated run one frame behind (a frame's map is collected at the next ToF frame); in
+a live run's robot side whenever it is ready, so that the control loop never waits for it.
 """
 
 from __future__ import annotations
@@ -291,6 +292,12 @@ class GeometryWorker:
     def pending(self) -> int:
         """Frames submitted and not yet collected."""
         return self._worker.pending
+
+    @property
+    def ready(self) -> bool:
+        """Whether the oldest frame's result has come (:meth:`collect` then does not wait for
+        the pipeline); never waits."""
+        return self._worker.ready()
 
     def submit(self, data: mujoco.MjData, tick: int, tool: FloatArray, speed: float) -> None:
         """A ToF frame of the scene as ``data`` poses it now (see :meth:`GeometryPipeline.frame`)."""

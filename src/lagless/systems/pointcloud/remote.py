@@ -56,7 +56,7 @@ from lagless.systems.pointcloud.cloud_feedback import (
     properties_update,
     shift_update,
 )
-from lagless.systems.pointcloud.cloud_model import CloudModel
+from lagless.systems.pointcloud.cloud_model import CloudModel, ProcessTreeBuilder
 from lagless.systems.pointcloud.contact_properties import ContactPropertyEstimator, contact_depth
 from lagless.systems.pointcloud.force_protection import ModelShift, position_error_case, protect_velocity
 from lagless.systems.pointcloud.geometry import (
@@ -198,6 +198,12 @@ class CloudRemoteSide:
     estimator: k and µ from contact samples; params: the update controller's parameters
     origin, scale: the device-to-robot mapping ``x = origin + scale · x_device`` [m], [-]
     codec: the depth codec of the geometry stream (None: the default)
+    live: a live run's robot side: the geometry worker (if ``geometry`` is one) is asked for a
+        map only when it has finished the last, and its maps are taken whenever they are
+        ready, never waited for; the sent cloud's KD-tree is built in a process of its own
+        (:class:`~lagless.systems.pointcloud.cloud_model.ProcessTreeBuilder`). So the
+        control loop never waits for perception; which frames are used then depends on the
+        machine's timing (a simulated run, ``live`` false, stays deterministic)
     """
 
     def __init__(
@@ -214,6 +220,7 @@ class CloudRemoteSide:
         origin: npt.ArrayLike,
         scale: float,
         codec: str | None = None,
+        live: bool = False,
     ) -> None:
         self.world = world
         self.drives: Actuated = world  # the Cartesian drives (a safety layer may stand between)
@@ -229,7 +236,10 @@ class CloudRemoteSide:
         self.scale = float(scale)
         self.stream = DepthStreamEncoder(codec=codec)
         self.jnd = JndTrigger(params.k_jnd, params.mu_jnd, k0=estimator.params.k0, mu0=estimator.params.mu0)
-        self.cloud = CloudModel(deterministic=True)  # what the local side was sent
+        self.live = live
+        self._trees = ProcessTreeBuilder() if live else None
+        self.cloud = CloudModel(deterministic=not live, tree_builder=self._trees)  # what was sent
+        self._discard = False  # the frame in the worker was asked for before a contact: drop it
         self.shift = ModelShift()
         self.revision = 0
         self.position, self.velocity = encoders.read()
@@ -331,15 +341,25 @@ class CloudRemoteSide:
         return self.geometry.frame_errors
 
     def close(self) -> None:
-        """Stop the geometry worker, if any (at the end of a run)."""
+        """Stop the geometry worker and the tree builder, if any (at the end of a run)."""
         if isinstance(self.geometry, GeometryWorker):
             self.geometry.close()
+        self.cloud.close()
+        if self._trees is not None:
+            self._trees.close()
 
     def _model_geometry(self, tick: int, now: float) -> None:
         """One ToF frame through the geometry pipeline; send the map it gives, if any (one
         frame later when the pipeline runs in its worker)."""
         g = self.geometry
-        if isinstance(g, GeometryWorker):
+        if isinstance(g, GeometryWorker) and self.live:
+            frame = None
+            if g.pending and g.ready:
+                frame = None if self._discard else g.collect()
+                self._discard = False
+            if not g.pending:
+                g.submit(self.world.data, tick, self.position, self._speed())
+        elif isinstance(g, GeometryWorker):
             frame = g.collect() if g.pending else None
             g.submit(self.world.data, tick, self.position, self._speed())
         else:
@@ -350,7 +370,9 @@ class CloudRemoteSide:
     def _drop_geometry(self) -> None:
         """In contact: no geometry goes out, and none is being made."""
         g = self.geometry
-        if isinstance(g, GeometryWorker):
+        if isinstance(g, GeometryWorker) and self.live:
+            self._discard = g.pending > 0  # dropped when it comes: the loop does not wait for it
+        elif isinstance(g, GeometryWorker):
             while g.pending:
                 g.collect()
 

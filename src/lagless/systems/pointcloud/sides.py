@@ -68,6 +68,9 @@ class XuRemoteHalf(HalfDefaults):
     config: the scenario's parameters
     endpoint: the remote side's end of the link
     force_rng, camera_rng: the generators of the force sensor's and the camera's noise
+    live: a live run's robot side: perception (the ToF pipeline, the sent cloud's KD-tree)
+        runs in processes of its own and the control loop never waits for it
+        (:class:`~lagless.systems.pointcloud.remote.CloudRemoteSide`)
 
     The force sensor is tared at construction, with the tool at rest in free space.
     """
@@ -96,13 +99,15 @@ class XuRemoteHalf(HalfDefaults):
         endpoint: Endpoint,
         force_rng: np.random.Generator,
         camera_rng: np.random.Generator,
+        *,
+        live: bool = False,
     ) -> None:
         self.world = world = build_book_plank_world(config.scene)
         place_tool(world, MAP_ORIGIN)
         settings = geometry_settings(config.remote, world.timestep)
         geometry: GeometryPipeline | GeometryWorker = (
             GeometryWorker(world.model, config.tof, camera_rng, settings)
-            if config.remote.tof_latency
+            if config.remote.tof_latency or live
             else GeometryPipeline(ToFCamera(world, config.tof, camera_rng), settings)
         )
         codec = None if config.codec == "default" else config.codec
@@ -119,6 +124,7 @@ class XuRemoteHalf(HalfDefaults):
             MAP_ORIGIN,
             POSITION_SCALE,
             codec,
+            live,
         )
         self.remote.calibrate()
         self._endpoint = endpoint
@@ -148,7 +154,7 @@ class XuRemoteHalf(HalfDefaults):
         ]
 
     def close(self) -> None:
-        """Stop the geometry worker, if any."""
+        """Stop the perception workers, if any."""
         self.remote.close()
 
 

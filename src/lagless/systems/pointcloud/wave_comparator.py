@@ -133,7 +133,7 @@ def wave_plan() -> Plan:
         name="xu_wave",
         streams=wave_streams,
         link_configs=symmetric_channels,
-        build_remote=lambda config, endpoint, rngs: WaveRemoteHalf(config, endpoint, *rngs),
+        build_remote=lambda config, endpoint, rngs, live: WaveRemoteHalf(config, endpoint, *rngs),
         build_local=lambda config, endpoint, rngs, live: WaveLocalHalf(config, endpoint),
         capabilities=wave_capabilities,
         remote_metrics=wave_remote_metrics,

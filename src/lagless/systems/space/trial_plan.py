@@ -117,7 +117,9 @@ def trial_plan(name: str, scenario: TrialScenario, streams: Callable[[int], Stre
     launch's generator or none, then the world's and the tracker's; the local half's the
     operator's)."""
 
-    def build_remote(config: Any, endpoint: Endpoint, rngs: tuple[np.random.Generator, ...]) -> RemoteHalf:
+    def build_remote(
+        config: Any, endpoint: Endpoint, rngs: tuple[np.random.Generator, ...], live: bool
+    ) -> RemoteHalf:
         *draw, world_rng, tracker_rng = rngs
         launch = scenario.launch(config, draw[0] if draw else None)
         stop = scenario.stop_rule(config)
