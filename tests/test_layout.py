@@ -21,6 +21,7 @@ REGISTRIES = {
     "lagless.scenarios.papers",  # the papers lagless reproduce knows
     "lagless.bench.suite",  # every system's bench entries
     "lagless.live.registry",  # the scenarios that can be served live
+    "lagless.console.registry",  # the scenarios that have a console
 }
 
 

@@ -109,8 +109,8 @@ def test_a_bound_raised_within_the_lock_is_refused_too(tmp_path: Path) -> None:
 
 
 def test_a_dependency_added_but_not_locked_is_refused_by_name(tmp_path: Path) -> None:
-    root = _project_copy(tmp_path, ('"numba>=0.60",', '"numba>=0.60",\n    "viser>=1.1",'))
-    assert _one_line_refusal(_check(root)).startswith("lock: viser>=1.1 is in pyproject.toml but not in")
+    root = _project_copy(tmp_path, ('"numba>=0.60",', '"numba>=0.60",\n    "tyro>=0.8",'))
+    assert _one_line_refusal(_check(root)).startswith("lock: tyro>=0.8 is in pyproject.toml but not in")
 
 
 def test_a_dev_tool_raised_past_the_lock_is_refused(tmp_path: Path) -> None:

@@ -117,10 +117,52 @@ def _build_parser() -> _Parser:
     rp.add_argument("--out", type=Path, help="output folder (default runs/reproduce/PAPER)")
     rp.add_argument("--seed", type=_seed, default=0, help="seed of every random draw (default 0)")
 
+    c = sub.add_parser("console", help="drive a scenario yourself, from the browser")
+    c.add_argument("scenario")
+    c.add_argument("--delay", type=_nonnegative, help="round-trip delay [s]")
+    c.add_argument("--duration", type=_nonnegative, default=600.0, help="how long it runs [s] (default 600)")
+    c.add_argument("--port", type=_port, default=8080, help="the page's port on 127.0.0.1 (default 8080)")
+    c.add_argument(
+        "--device", choices=("browser",), default="browser", help="the input device (default: browser)"
+    )
+    c.add_argument("--seed", type=_seed, default=0, help="seed of every random draw (default 0)")
+    c.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter")
+
     from lagless.live.cli import add_serve_parser
 
     add_serve_parser(sub, seconds=_nonnegative, seed=_seed)
     return parser
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a port must be a whole number, got {text!r}") from None
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"a port must be in 1..65535, got {port}")
+    return port
+
+
+def _cmd_console(console: Console, args: argparse.Namespace) -> None:
+    from lagless.console.app import run_console
+    from lagless.live.stop import stop_on_signals
+
+    scenario = get_scenario(args.scenario)
+    overrides = [*args.set, f"duration={args.duration}"]
+    if args.delay is not None:
+        overrides.append(f"delay={args.delay}")
+    config = apply_overrides(scenario.default_config(), overrides)
+
+    def ready(page: Any) -> None:
+        console.print(f"lagless console: open http://127.0.0.1:{page.port} and drag the handle (Ctrl-C ends)")
+
+    with stop_on_signals() as stop:
+        run = run_console(args.scenario, config, port=args.port, seed=args.seed, stop=stop, on_ready=ready)
+    console.print(
+        f"lagless console: {run.ticks} ticks, page updated {run.page_rate_hz:.0f} times a second, "
+        f"missed {100 * run.missed_share:.2f} % of ticks"
+    )
 
 
 def _console(*, stderr: bool = False) -> Console:
@@ -311,6 +353,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             _cmd_reproduce(console, args.paper, args.out, args.seed)
         elif args.command == "merge":
             _cmd_merge(console, args.folders, args.out, args.json)
+        elif args.command == "console":
+            _cmd_console(console, args)
         elif args.command == "serve":
             from lagless.live.cli import serve_command as _cmd_serve
 

@@ -90,6 +90,7 @@ class DirectFeedback:
             tuple(device.position.tolist()),  # type: ignore[arg-type]
             tuple(device.velocity.tolist()),  # type: ignore[arg-type]
             tuple(-f for f in device.force.tolist()),  # type: ignore[arg-type]
+            device.enabled,
         )
 
 

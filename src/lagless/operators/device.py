@@ -90,6 +90,8 @@ class HapticDevice:
     position: handle position in the device frame [m]
     velocity: handle velocity [m/s]
     force: the motor force last applied to the handle, after saturation [N]
+    enabled: the operator's deadman (a simulated operator always holds it; a person's
+        device releases it, :class:`lagless.console.person.PersonLoop`)
     """
 
     def __init__(self, params: DeviceParams) -> None:
@@ -97,6 +99,7 @@ class HapticDevice:
         self.position = np.zeros(3)
         self.velocity = np.zeros(3)
         self.force = np.zeros(3)
+        self.enabled = True
         self._constants = np.array((*params.workspace, params.damping, params.max_force), dtype=float)
         # the kernel's first call loads (or compiles) it: here, not on a paced loop's first tick
         device_step(self._constants, self.position, self.velocity, self.force, self.force, 1.0, 0.001)

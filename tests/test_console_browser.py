@@ -1,0 +1,128 @@
+"""The operator console in a real browser: headless Chromium from the system's package,
+driven by Playwright's Python API (no browser of Playwright's own). Skips with one line
+where no chromium is installed. Screenshots go to ``runs/screenshots/``."""
+
+from __future__ import annotations
+
+import shutil
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from lagless.config import apply_overrides
+from lagless.console.app import run_console
+from lagless.systems.direct.scenario import DirectScenario
+from served import free_port
+
+SCREENSHOTS = Path(__file__).resolve().parent.parent / "runs" / "screenshots"
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium here (apt-get install chromium)")
+
+
+def _console(duration: float) -> tuple[threading.Thread, dict[str, Any], threading.Event]:
+    """A console of ``direct`` for ``duration`` [s] in a thread (its page in ``got`` once
+    ready, its run once done), and the event that ends it early."""
+    config = apply_overrides(DirectScenario().default_config(), [f"duration={duration}", "delay=0.2"])
+    port = free_port()
+    got: dict[str, Any] = {}
+    ready = threading.Event()
+    stop = threading.Event()
+
+    def on_ready(page: Any) -> None:
+        got["page"] = page
+        ready.set()
+
+    def run() -> None:
+        got["run"] = run_console("direct", config, port=port, stop=stop, on_ready=on_ready)
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    assert ready.wait(30.0), "the console did not start"
+    got["url"] = f"http://127.0.0.1:{port}"
+    return thread, got, stop
+
+
+def test_the_page_loads_and_shows_the_scene() -> None:
+    from playwright.sync_api import sync_playwright
+
+    thread, got, stop = _console(30.0)
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    shot = SCREENSHOTS / "console_direct.png"
+    with sync_playwright() as p:
+        browser = _browser(p)
+        try:
+            page = browser.new_page(viewport={"width": 1200, "height": 800})
+            page.goto(got["url"])
+            page.wait_for_selector("canvas", timeout=20_000)
+            page.get_by_text("round trip").first.wait_for(timeout=20_000)  # the status panel came
+            time.sleep(1.0)
+            page.screenshot(path=str(shot))
+        finally:
+            browser.close()
+    stop.set()
+    thread.join(30.0)
+    run = got["run"]
+    print(f"screenshot: {shot}; page updates {run.page_rate_hz:.1f} Hz")
+    assert run.page_rate_hz >= 30.0
+    image = shot.read_bytes()
+    assert image[:8] == b"\x89PNG\r\n\x1a\n" and len(image) > 10_000
+    shown = got["page"]
+    names = {h.name for h in (shown.wall, shown.handle, shown.robot, shown.force)}
+    assert names == {"/scene/wall", "/operator/handle", "/remote/robot", "/operator/force"}
+    assert all(h.visible for h in (shown.wall, shown.handle, shown.robot, shown.force))
+    pixels = np.frombuffer(image, dtype=np.uint8)
+    assert pixels.std() > 10  # not a blank page
+
+
+def _browser(p: Any) -> Any:
+    return p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--enable-unsafe-swiftshader"])
+
+
+def test_a_drag_of_the_gizmo_moves_the_robot_and_letting_go_holds_it() -> None:
+    """The page's gizmo dragged along x with the mouse (the deadman held while dragging):
+    the robot, as the operator's side sees it reported, goes where the handle was put, and
+    once the drag ends the robot side holds (the safety layer's watchdog state HOLDING or
+    the deadman's release) within its 0.25 s timeout."""
+    from playwright.sync_api import sync_playwright
+
+    from lagless.safety import SafetyState
+
+    thread, got, stop = _console(30.0)
+    with sync_playwright() as p:
+        browser = _browser(p)
+        try:
+            page = browser.new_page(viewport={"width": 1200, "height": 800})
+            page.goto(got["url"])
+            page.get_by_text("round trip").first.wait_for(timeout=20_000)
+            time.sleep(1.0)
+            page.mouse.move(612, 397)  # on the gizmo's x arrow, from the console's initial camera
+            page.mouse.down()
+            for k in range(1, 16):
+                page.mouse.move(612 + 3 * k, 397 - 0.8 * k)
+                time.sleep(0.02)
+            time.sleep(2.0)  # held still: the deadman stays held
+            page.screenshot(path=str(SCREENSHOTS / "console_direct_drag.png"))
+            page.mouse.up()
+            time.sleep(1.0)
+        finally:
+            browser.close()
+    stop.set()
+    thread.join(30.0)
+    s = got["run"].series
+    enabled = s["enabled"] > 0.5
+    assert enabled.any(), "the drag never held the deadman"
+    first, last = int(np.argmax(enabled)), len(enabled) - 1 - int(np.argmax(enabled[::-1]))
+    moved = s["command"][last] - s["command"][first]
+    print(f"command moved {1e3 * moved} mm; drag rate {got['run'].drag_rate_hz:.0f} Hz")
+    assert moved[0] > 0.005 and abs(moved[1]) < 0.005  # along x, by centimetres
+    # the robot, as reported, where the handle was put (before the drag's end)
+    assert np.linalg.norm(s["reported"][last] - s["command"][last]) < 0.003
+    # let go: the robot side holds within its watchdog's timeout of the last command
+    after = s["time"] > s["time"][last] + 0.3
+    state = s["safety_state"][after]
+    assert len(state) and (state != SafetyState.ACTIVE).all()
