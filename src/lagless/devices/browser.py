@@ -91,6 +91,7 @@ class BrowserDevice:
         self._buttons: tuple[bool, ...] = (False,) * self.params.buttons
         self._arrived = -math.inf
         self._intervals: deque[float] = deque(maxlen=_INTERVALS)
+        self._median = math.nan  # of the intervals [s], kept at each event
         self._position: FloatArray | None = None
         self._velocity = np.zeros(3)
         self._last_read = -math.inf
@@ -113,6 +114,7 @@ class BrowserDevice:
         with self._lock:
             if self.events and now > self._arrived:
                 self._intervals.append(now - self._arrived)
+                self._median = float(np.median(self._intervals))
             if not self._recent or now > self._recent[-1][0]:
                 self._recent.append((now, p))
             self._event, self._buttons, self._arrived = p, held, now
@@ -123,12 +125,10 @@ class BrowserDevice:
     def rate_hz(self) -> float:
         """The measured event rate [Hz] (NaN before two events)."""
         with self._lock:
-            intervals = list(self._intervals)
-        return 1.0 / float(np.median(intervals)) if intervals else math.nan
+            return 1.0 / self._median
 
     def _interval(self) -> float:
-        intervals = self._intervals
-        raw = float(np.median(intervals)) if intervals else _MAX_INTERVAL
+        raw = _MAX_INTERVAL if math.isnan(self._median) else self._median
         return min(max(raw, _MIN_INTERVAL), _MAX_INTERVAL)
 
     def read(self, now: float) -> DeviceSample:
