@@ -47,10 +47,10 @@ def _console(duration: float) -> tuple[threading.Thread, dict[str, Any], threadi
     return thread, got, stop
 
 
-def test_the_page_loads_and_shows_the_scene() -> None:
+def test_the_page_loads_and_shows_the_scene_and_a_reload_and_second_tab_break_nothing() -> None:
     from playwright.sync_api import sync_playwright
 
-    thread, got, stop = _console(30.0)
+    thread, got, stop = _console(90.0)
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     shot = SCREENSHOTS / "console_direct.png"
     with sync_playwright() as p:
@@ -60,8 +60,16 @@ def test_the_page_loads_and_shows_the_scene() -> None:
             page.goto(got["url"])
             page.wait_for_selector("canvas", timeout=20_000)
             page.get_by_text("round trip").first.wait_for(timeout=20_000)  # the status panel came
+            second = browser.new_page(viewport={"width": 640, "height": 400})  # a second tab
+            second.goto(got["url"])
+            second.get_by_text("round trip").first.wait_for(timeout=20_000)
+            page.reload()  # and a reload of the first
+            page.get_by_text("round trip").first.wait_for(timeout=20_000)
+            before = got["page"].updates
             time.sleep(1.0)
+            assert got["page"].updates > before  # still updated, both tabs open
             page.screenshot(path=str(shot))
+            second.screenshot(path=str(SCREENSHOTS / "console_direct_second_tab.png"))
         finally:
             browser.close()
     stop.set()
@@ -92,7 +100,7 @@ def test_a_drag_of_the_gizmo_moves_the_robot_and_letting_go_holds_it() -> None:
 
     from lagless.safety import SafetyState
 
-    thread, got, stop = _console(30.0)
+    thread, got, stop = _console(90.0)
     with sync_playwright() as p:
         browser = _browser(p)
         try:
