@@ -97,8 +97,7 @@ def test_the_operators_force_fades_out_when_the_robot_side_is_lost(tmp_path: Pat
     fade_time = float(t[faded] - t[lost])
     step = 0.0
     if how == "freeze":
-        back = len(down) - int(np.argmax(~down[::-1]))  # the first tick of the last up stretch
-        back = lost + int(np.argmax(~down[lost:]))
+        back = lost + int(np.argmax(~down[lost:]))  # the first tick the link is back
         step = float(np.abs(np.diff(force[back:])).max())
     print(
         f"reliability: robot side {how}: operator's side reacts {1e3 * reaction:.0f} ms after the "

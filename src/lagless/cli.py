@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -49,24 +49,25 @@ def _nonnegative(text: str) -> float:
     return value
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return value
+def _whole_number(low: int, high: int | None = None) -> Callable[[str], int]:
+    """A parser of whole numbers in ``low``..``high`` (no upper bound: None)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            span = f">= {low}" if high is None else f"in {low}..{high}"
+            raise argparse.ArgumentTypeError(f"must be {span}, got {text!r}")
+        return value
+
+    return parse
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return value
+_positive = _whole_number(1)
+_seed = _whole_number(0)
+_port = _whole_number(1, 65535)
 
 
 def _build_parser() -> _Parser:
@@ -134,25 +135,11 @@ def _build_parser() -> _Parser:
     return parser
 
 
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"a port must be a whole number, got {text!r}") from None
-    if not 1 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"a port must be in 1..65535, got {port}")
-    return port
-
-
 def _cmd_console(console: Console, args: argparse.Namespace) -> None:
     from lagless.console.app import run_console
     from lagless.live.stop import stop_on_signals
 
-    scenario = get_scenario(args.scenario)
-    overrides = [*args.set, f"duration={args.duration}"]
-    if args.delay is not None:
-        overrides.append(f"delay={args.delay}")
-    config = apply_overrides(scenario.default_config(), overrides)
+    _, config = _configure(args)
 
     def ready(page: Any) -> None:
         console.print(f"lagless console: open http://127.0.0.1:{page.port} and drag the handle (Ctrl-C ends)")
@@ -180,7 +167,7 @@ def _configure(args: argparse.Namespace) -> tuple[Any, Any]:
     if args.duration is not None:
         overrides.append(f"duration={args.duration}")
     for name in ("mode", "trials"):
-        if getattr(args, name) is not None:
+        if getattr(args, name, None) is not None:
             overrides.append(f"{name}={getattr(args, name)}")
     return scenario, apply_overrides(scenario.default_config(), overrides)
 

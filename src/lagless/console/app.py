@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -30,6 +31,7 @@ from lagless.live.pacing import HAPTIC_SPIN_S, PacedLoop, lateness_summary
 __all__ = ["ConsoleRun", "run_console"]
 
 PAGE_RATE = 40.0  # [Hz] of the page's updates (at least 30 asked)
+_LATENESS_WINDOW = 5000  # ticks the status panel's lateness is taken over
 
 
 @dataclass
@@ -76,20 +78,20 @@ def run_console(
     title = f"lagless console: {scenario}"
     page = ConsolePage(port, device, time.monotonic, sites.wall_x, reach, title)
     n = ticks_for(config.duration)
-    late: list[float] = []
+    late: deque[float] = deque(maxlen=_LATENESS_WINDOW)  # the last ticks' lateness [s]
     done = threading.Event()
 
     def show() -> None:
         due = time.monotonic()
         while not done.wait(max(0.0, (due := due + 1.0 / PAGE_RATE) - time.monotonic())):
             late.extend(paced.meter.take())
-            _, p99, _, missed = lateness_summary(late[-5000:]) if late else (0.0, 0.0, 0.0, 0)
+            _, p99, _, missed = lateness_summary(list(late))
             force = sites.force()
             status = status_lines(
                 time=paced.scheduler.time,
                 delay=config.delay,
                 lateness_p99=p99,
-                missed=missed / max(1, len(late[-5000:])),
+                missed=missed / max(1, len(late)),
                 rate=device.rate_hz,
                 enabled=person.last.enabled,
                 force=force,

@@ -12,7 +12,7 @@ import numpy.typing as npt
 from lagless.clock import Scheduler
 from lagless.console.person import PersonLoop
 from lagless.link import ChannelStats, Endpoint
-from lagless.messages import Message, Packet, RobotState
+from lagless.messages import Message, NewestOnly, Packet, RobotState
 
 __all__ = ["ConsoleSites", "ReportTap"]
 
@@ -56,17 +56,17 @@ class ReportTap:
     def __init__(self, inner: Endpoint) -> None:
         self.inner = inner
         self.robot: FloatArray | None = None
-        self._newest = -np.inf
+        self._states = NewestOnly(RobotState)
 
     def send(self, message: Message, t: float) -> int:
         return self.inner.send(message, t)
 
     def receive(self, t: float) -> list[Packet]:
         packets = self.inner.receive(t)
-        for p in packets:
-            if isinstance(p.message, RobotState) and p.send_time > self._newest:
-                self._newest = p.send_time
-                self.robot = np.array(p.message.position, dtype=float)
+        for packet in packets:
+            state = self._states.take(packet)
+            if state is not None:
+                self.robot = np.array(state.position, dtype=float)
         return packets
 
     @property

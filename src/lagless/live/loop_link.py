@@ -140,6 +140,7 @@ class LoopEndpoint:
         self.pipe = pipe
         self._inner: AuthenticatedEndpoint | PipeEndpoint | None = None
         self._doorman: Doorman | None = None
+        self._plain = False  # unauthenticated: handshake messages may reach the loop decoded
         self.last_heard = -np.inf  # loop time of the last packet accepted [s]
         self.received = 0  # packets accepted
         self.delay_sum = 0.0  # of the accepted packets' one-way delays [s]
@@ -153,6 +154,7 @@ class LoopEndpoint:
         ``max_age`` [s] is the oldest packet accepted (:func:`freshness_limit`); ``doorman``
         (the robot side's) answers late operators."""
         self._doorman = doorman
+        self._plain = keys is None
         if keys is None:
             self._inner = PipeEndpoint(self.pipe)
         else:
@@ -202,7 +204,7 @@ class LoopEndpoint:
 
     def receive(self, t: float) -> list[Packet]:
         packets = self._endpoint().receive(t)
-        if packets and not self.authenticated and any(is_handshake_message(p.message) for p in packets):
+        if self._plain and packets and any(is_handshake_message(p.message) for p in packets):
             packets = self._turn_away(packets, t)
         if packets:
             self.last_heard = t

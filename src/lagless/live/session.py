@@ -261,16 +261,18 @@ def open_session(
     begun afresh, with a new nonce, until ``clock`` reads ``wait_until`` [s] (None: until
     ``stop``); then a :class:`~lagless.errors.LinkError` names the last failure.
     """
+
+    def new_handshake() -> Handshake:  # a fresh nonce each time
+        return Handshake(role, scenario, dict(config), capabilities, timeout=timeout, retry_interval=0.1)
+
     if role != "remote":
-        hs = Handshake(role, scenario, dict(config), capabilities, timeout=timeout, retry_interval=0.1)
-        talk = _Conversation(pipe, clock, hs, psk, role)
+        talk = _Conversation(pipe, clock, new_handshake(), psk, role)
         return _attempt(talk, psk, stop, timeout, ready_ahead, math.inf)
     give_up = math.inf if wait_until is None else wait_until
     last = ""
     rejected = plain_hellos = 0
     while True:
-        hs = Handshake(role, scenario, dict(config), capabilities, timeout=timeout, retry_interval=0.1)
-        talk = _Conversation(pipe, clock, hs, psk, role, rejected, plain_hellos)
+        talk = _Conversation(pipe, clock, new_handshake(), psk, role, rejected, plain_hellos)
         try:
             return _attempt(talk, psk, stop, timeout, ready_ahead, give_up)
         except _WaitOver:
