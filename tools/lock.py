@@ -8,7 +8,9 @@ checked against it.
     python tools/lock.py --check     exit 1 with one line on stderr when the lock and
                                      ``pyproject.toml`` disagree (part of ``make test``)
 
-The lock holds every runtime and development dependency (all extras), the build backend
+The lock holds every runtime and development dependency (every extra but the hardware
+ones that ``[tool.lagless.lock] unlocked-extras`` names: the input devices' libraries, which
+need their makers' SDKs and drivers and are installed by the user with the device), the build backend
 (``build-system.requires``) and pip itself, each with an exact version and the sha256 of
 every file PyPI has for it. It is universal (``uv pip compile --universal``): one file for
 every platform and every Python the project allows, with environment markers where a
@@ -132,6 +134,10 @@ def read_inputs(path: Path) -> Inputs:
     extras = project.get("optional-dependencies", {})
     if not isinstance(extras, dict):
         raise LockError(f"{path.name}'s optional-dependencies must be a table")
+    unlocked = _strings(
+        data.get("tool", {}).get("lagless", {}).get("lock", {}).get("unlocked-extras", []), "unlocked-extras"
+    )
+    extras = {name: reqs for name, reqs in extras.items() if name not in unlocked}
     return Inputs(
         requires_python=str(project.get("requires-python", "")),
         dependencies=_strings(project.get("dependencies", []), "dependencies"),
@@ -219,7 +225,7 @@ def make(root: Path = ROOT, *, upgrade: bool = False) -> Path:
     extra_inputs = "".join(f"{text}\n" for text in (*wanted.build, *wanted.installer))
     command = [
         _uv(), "pip", "compile", "pyproject.toml", "-",
-        "--all-extras", "--universal", "--generate-hashes",
+        *(f"--extra={name}" for name in wanted.extras), "--universal", "--generate-hashes",
         "--python-version", LOWEST_PYTHON,
         "--custom-compile-command", "make lock",
         "--output-file", LOCK_NAME,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -107,6 +108,12 @@ def _build_parser() -> _Parser:
     b.add_argument(
         "--live-seconds", type=_nonnegative, default=60.0, help="length of the live run (default 60)"
     )
+    b.add_argument(
+        "--console", action="store_true", help="instead: the console's input latency and page update rate"
+    )
+    b.add_argument(
+        "--console-seconds", type=_nonnegative, default=10.0, help="length of each console run (default 10)"
+    )
 
     mg = sub.add_parser("merge", help="put the two sides' outputs of a live run together")
     mg.add_argument("folders", nargs=2, type=Path, metavar="DIR", help="each side's --out folder")
@@ -126,12 +133,23 @@ def _build_parser() -> _Parser:
     c.add_argument(
         "--device", choices=("browser",), default="browser", help="the input device (default: browser)"
     )
+    c.add_argument(
+        "--mode", help="display mode, for scenarios that have one (catching: none, robot_only, full)"
+    )
     c.add_argument("--seed", type=_seed, default=0, help="seed of every random draw (default 0)")
     c.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter")
+    c.add_argument(
+        "--out", type=Path, help="save each run in DIR/run-K (default runs/console/SCENARIO-DATE-TIME)"
+    )
+
+    rl = sub.add_parser("replay", help="re-run a saved console run with its recorded input")
+    rl.add_argument("folder", type=Path, metavar="DIR", help="a console run's folder (with console.json)")
+    rl.add_argument("--out", type=Path, help="also save the replayed run here")
+    rl.add_argument("--json", action="store_true", help="print the comparison as JSON on stdout")
 
     from lagless.live.cli import add_serve_parser
 
-    add_serve_parser(sub, seconds=_nonnegative, seed=_seed)
+    add_serve_parser(sub, seconds=_nonnegative, seed=_seed, port=_port)
     return parser
 
 
@@ -139,17 +157,53 @@ def _cmd_console(console: Console, args: argparse.Namespace) -> None:
     from lagless.console.app import run_console
     from lagless.live.stop import stop_on_signals
 
-    _, config = _configure(args)
+    _configure(args)  # a bad setting is refused here, in one line, before the page is served
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = args.out if args.out is not None else Path("runs/console") / f"{args.scenario}-{stamp}"
 
     def ready(page: Any) -> None:
-        console.print(f"lagless console: open http://127.0.0.1:{page.port} and drag the handle (Ctrl-C ends)")
+        console.print(
+            f"lagless console: open http://127.0.0.1:{page.port} and drag the handle; runs go to {out} "
+            "(Ctrl-C ends)",
+            highlight=False,
+        )
 
     with stop_on_signals() as stop:
-        run = run_console(args.scenario, config, port=args.port, seed=args.seed, stop=stop, on_ready=ready)
-    console.print(
-        f"lagless console: {run.ticks} ticks, page updated {run.page_rate_hz:.0f} times a second, "
-        f"missed {100 * run.missed_share:.2f} % of ticks"
-    )
+        runs = run_console(
+            args.scenario,
+            _overrides(args),
+            port=args.port,
+            seed=args.seed,
+            stop=stop,
+            on_ready=ready,
+            out=out,
+            runs=None,
+        )
+    for run in runs:
+        console.print(
+            f"{run.folder}: {run.ticks} ticks ({run.ended}), page updated {run.page_rate_hz:.0f} times a "
+            f"second, missed {100 * run.missed_share:.2f} % of ticks",
+            highlight=False,
+        )
+
+
+def _cmd_replay(console: Console, args: argparse.Namespace) -> int:
+    from lagless.console.replay import replay
+
+    done = replay(args.folder)
+    if args.out is not None:
+        done.result.save(args.out)
+    if args.json:
+        print(json.dumps({"same": done.same, "compared": done.compared, "differ": done.differ}, indent=2))
+    elif done.same:
+        console.print(
+            f"replayed {args.folder}: all {done.compared} metrics the same, bit for bit", highlight=False
+        )
+    else:
+        console.print(f"replayed {args.folder}: {len(done.differ)} metrics differ:", highlight=False)
+        for name, (saved, now) in done.differ.items():
+            console.print(f"  {name}: saved {saved!r}, replayed {now!r}", highlight=False)
+    return 0 if done.same else 1
 
 
 def _console(*, stderr: bool = False) -> Console:
@@ -161,6 +215,11 @@ def _console(*, stderr: bool = False) -> Console:
 
 def _configure(args: argparse.Namespace) -> tuple[Any, Any]:
     scenario = get_scenario(args.scenario)
+    return scenario, apply_overrides(scenario.default_config(), _overrides(args))
+
+
+def _overrides(args: argparse.Namespace) -> list[str]:
+    """The command's settings as ``--set`` takes them: its ``--set``s, then its own options."""
     overrides = list(args.set)
     if args.delay is not None:
         overrides.append(f"delay={args.delay}")
@@ -169,7 +228,7 @@ def _configure(args: argparse.Namespace) -> tuple[Any, Any]:
     for name in ("mode", "trials"):
         if getattr(args, name, None) is not None:
             overrides.append(f"{name}={getattr(args, name)}")
-    return scenario, apply_overrides(scenario.default_config(), overrides)
+    return overrides
 
 
 def _metrics_table(result: RunResult) -> Table:
@@ -286,6 +345,20 @@ def _cmd_bench_live(console: Console, seconds: float, as_json: bool) -> None:
         print_auth(console, rows["packet_seal"])
 
 
+def _cmd_bench_console(console: Console, seconds: float, as_json: bool) -> None:
+    from dataclasses import asdict
+
+    from lagless.bench.console import console_bench, print_console_bench
+
+    if seconds < 3.0:
+        raise ConfigError(f"--console-seconds must be >= 3 (each run's drag needs time), got {seconds:g}")
+    rows = console_bench(seconds)
+    if as_json:
+        print(json.dumps([jsonable(asdict(row)) for row in rows], indent=2))
+    else:
+        print_console_bench(console, rows)
+
+
 def _cmd_merge(console: Console, folders: list[Path], out: Path | None, as_json: bool) -> None:
     from lagless.live.merge import merge_sides
 
@@ -330,6 +403,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "bench":
             if args.live:
                 _cmd_bench_live(console, args.live_seconds, args.json)
+            elif args.console:
+                _cmd_bench_console(console, args.console_seconds, args.json)
             else:
                 from lagless.bench.suite import run_bench
 
@@ -342,6 +417,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             _cmd_merge(console, args.folders, args.out, args.json)
         elif args.command == "console":
             _cmd_console(console, args)
+        elif args.command == "replay":
+            return _cmd_replay(console, args)
         elif args.command == "serve":
             from lagless.live.cli import serve_command as _cmd_serve
 

@@ -34,7 +34,19 @@ from lagless.link import Endpoint
 from lagless.messages import Message, NewestOnly, OperatorCommand, Packet, RobotState
 from lagless.operators.device import HapticDevice
 
-__all__ = ["DirectFeedback", "Feedback", "LinkLossParams", "LinkWatch", "LocalSide"]
+__all__ = ["DirectFeedback", "Feedback", "LinkLossParams", "LinkWatch", "LocalSide", "released"]
+
+
+def released(device: HapticDevice) -> OperatorCommand:
+    """What a station whose operator let go of the deadman sends, whatever its scenario's
+    command kind (a task command or a wave carries no enable bit): the handle where it is,
+    at rest, ``enable`` false, so that the robot side's safety layer holds the robot."""
+    return OperatorCommand(
+        tuple(device.position.tolist()),  # type: ignore[arg-type]
+        (0.0, 0.0, 0.0),
+        (0.0, 0.0, 0.0),
+        False,
+    )
 
 
 class Feedback(Protocol):
@@ -261,4 +273,5 @@ class LocalSide:
             t, bool(packets), self.feedback.force(t, device.position, device.velocity)
         )
         if tick % self.command_rate.period == 0:
-            self.endpoint.send(self.feedback.command(device), t)
+            command = self.feedback.command(device) if device.enabled else released(device)
+            self.endpoint.send(command, t)

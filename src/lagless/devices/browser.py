@@ -53,12 +53,18 @@ _KEPT_EVENTS = 6  # the latest events the path is drawn through
 @dataclass(frozen=True)
 class BrowserParams:
     """stale_after: input older than this is not trusted [s]; buttons: how many the page
-    has (button 0 is the deadman)."""
+    has (button 0 is the deadman); smoothing: ``"path"`` (the module notes' smoothed path,
+    the default) or ``"hold"`` (each event's position held until the next, its velocity the
+    last two events' difference: the straightforward way, kept as the baseline of
+    ``lagless bench --console``)."""
 
     stale_after: float = 0.1
     buttons: int = 2
+    smoothing: str = "path"
 
     def __post_init__(self) -> None:
+        if self.smoothing not in ("path", "hold"):
+            raise ConfigError(f"smoothing must be path or hold, got {self.smoothing!r}")
         if not (math.isfinite(self.stale_after) and self.stale_after > 0):
             raise ConfigError(f"stale_after must be a finite number of seconds > 0, got {self.stale_after!r}")
         if not (isinstance(self.buttons, int) and self.buttons >= 1):
@@ -138,6 +144,8 @@ class BrowserDevice:
             recent = list(self._recent)
             interval = self._interval()
             seen = self.events > 0
+        if self.params.smoothing == "hold":
+            return self._held(now, recent, buttons, arrived, seen)
         target = _path(recent, now - interval, last)  # the path one interval late
         if self._position is None:
             if not seen:
@@ -154,6 +162,23 @@ class BrowserDevice:
         fresh = now - arrived <= self.params.stale_after
         held = buttons if fresh else (False,) * self.params.buttons
         return DeviceSample(self._position.copy(), self._velocity.copy(), held, fresh)
+
+    def _held(
+        self,
+        now: float,
+        recent: list[tuple[float, FloatArray]],
+        buttons: tuple[bool, ...],
+        arrived: float,
+        seen: bool,
+    ) -> DeviceSample:
+        """The baseline: the newest event as it is."""
+        if not seen:
+            return DeviceSample(np.zeros(3), np.zeros(3), (False,) * self.params.buttons, False)
+        (t1, p1) = recent[-1]
+        velocity = (p1 - recent[-2][1]) / (t1 - recent[-2][0]) if len(recent) > 1 else np.zeros(3)
+        fresh = now - arrived <= self.params.stale_after
+        held = buttons if fresh else (False,) * self.params.buttons
+        return DeviceSample(p1.copy(), velocity, held, fresh)
 
     def send_force(self, force: FloatArray) -> None:
         """No motors: the page shows the force instead."""

@@ -23,7 +23,10 @@ differ, on both sides, naming the difference):
 * ``--priority realtime|normal``: the loop thread's scheduling (default realtime: Linux's
   ``SCHED_FIFO`` where this process may use it, else normal; :mod:`lagless.priority`);
 * ``--out DIR``: write this side's ``metrics.json``, ``run.mcap`` and figures there (two
-  sides on one machine need two folders).
+  sides on one machine need two folders);
+* ``--console [--console-port P]`` (the operator's side only): a person drives the side from
+  the console's page on ``http://127.0.0.1:P`` (default 8080) in place of the simulated
+  operator (:mod:`lagless.console.live`).
 
 Ctrl-C or SIGTERM stops a side cleanly (exit status 0); a bad option or a mismatch with
 the peer ends it with one line and exit status 2.
@@ -52,8 +55,11 @@ def _probability(text: str) -> float:
     return value
 
 
-def add_serve_parser(sub: Any, *, seconds: Callable[[str], float], seed: Callable[[str], int]) -> None:
-    """Add ``serve`` to the subcommands ``sub``; ``seconds`` and ``seed`` parse those values."""
+def add_serve_parser(
+    sub: Any, *, seconds: Callable[[str], float], seed: Callable[[str], int], port: Callable[[str], int]
+) -> None:
+    """Add ``serve`` to the subcommands ``sub``; ``seconds``, ``seed`` and ``port`` parse those
+    values."""
     s = sub.add_parser("serve", help="serve one side of a live run over the network (Zenoh)")
     s.add_argument("side", choices=("remote", "local"), help="remote: world and robot site; local: operator")
     from lagless.live.registry import servable
@@ -84,6 +90,14 @@ def add_serve_parser(sub: Any, *, seconds: Callable[[str], float], seed: Callabl
         default="realtime",
         help="the loop thread's scheduling: realtime where allowed (default), or normal",
     )
+    s.add_argument(
+        "--console",
+        action="store_true",
+        help="the operator's side: drive it yourself from the console's page (see --console-port)",
+    )
+    s.add_argument(
+        "--console-port", type=port, default=8080, help="the console page's port on 127.0.0.1 (default 8080)"
+    )
     s.add_argument("--tls-root-ca", type=Path, help="tls/ endpoint: the authority's certificate (PEM)")
     s.add_argument("--tls-cert", type=Path, help="tls/ endpoint: this side's certificate (PEM)")
     s.add_argument("--tls-key", type=Path, help="tls/ endpoint: this side's private key (PEM)")
@@ -113,6 +127,7 @@ def serve_command(args: argparse.Namespace) -> None:
         tls_key=args.tls_key,
         priority=args.priority,
         wait=args.wait,
+        console_port=args.console_port if args.console else None,
     )
     if options.psk is None:
         print(

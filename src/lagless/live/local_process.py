@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from lagless.clock import TICK, Rate, Scheduler
+from lagless.console.report_tap import ReportTap
 from lagless.link import ChannelStats
 from lagless.live.loop_link import LoopEndpoint
 from lagless.live.options import ServeOptions
@@ -48,6 +49,8 @@ class LocalLoop:
     endpoint: the local side's loop endpoint
     rngs: the local half's generators (:attr:`~lagless.run.Streams.local`)
     link_loss: what the local side does when the robot side falls silent
+    tap: build the half over a :class:`~lagless.console.report_tap.ReportTap` of the
+        endpoint (:attr:`reports`), which notes the robot's reports for a console's page
     """
 
     side = "local"
@@ -59,11 +62,14 @@ class LocalLoop:
         endpoint: LoopEndpoint,
         rngs: tuple[np.random.Generator, ...] = (),
         link_loss: LinkLossParams | None = None,
+        *,
+        tap: bool = False,
     ) -> None:
         self.entry = entry
         self.config = config
         self.endpoint = endpoint
-        self.half: LocalHalf = entry.build_local(config, endpoint, rngs, True)
+        self.reports = ReportTap(endpoint) if tap else None
+        self.half: LocalHalf = entry.build_local(config, self.reports or endpoint, rngs, True)
         self.watch = self.half.local.watch_link(link_loss)
         self.layout = {**self.half.layout, "link_down": 1, "force_weight": 1, "last_heard": 1}
         self.units = {"link_down": "-", "force_weight": "-", "last_heard": "s"}  # of the series added here

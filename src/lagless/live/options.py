@@ -83,6 +83,8 @@ class ServeOptions:
     tls: the PEM files of a ``tls/`` endpoint (Zenoh's own TLS; None: none)
     priority: "realtime" (the loop thread at a real-time policy where the system allows it,
         :mod:`lagless.priority`) or "normal"
+    console_port: the operator's side serves the console's page on this port, with a person
+        in the simulated operator's place (:mod:`lagless.console.live`; None: no console)
     """
 
     side: str
@@ -101,6 +103,7 @@ class ServeOptions:
     peer_timeout: float | None = None
     tls: TlsConfig | None = None
     priority: str = "realtime"
+    console_port: int | None = None
 
     def agreed(self) -> dict[str, Any]:
         """What both sides must agree on, as the handshake compares it."""
@@ -127,6 +130,7 @@ def resolve_options(
     tls_key: Path | None = None,
     priority: str = "realtime",
     wait: float | None = None,
+    console_port: int | None = None,
 ) -> ServeOptions:
     """:class:`ServeOptions` from command-line values; a bad one is a one-line
     :class:`~lagless.errors.ConfigError`. The key file is read here (and never shown)."""
@@ -139,6 +143,8 @@ def resolve_options(
         raise ConfigError(f"priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
     if (listen is None) == (connect is None):
         raise ConfigError("give exactly one of --listen ENDPOINT and --connect ENDPOINT")
+    if console_port is not None and side != "local":
+        raise ConfigError("--console is for the operator's side: lagless serve local ... --console")
     endpoint = str(parse_endpoint(listen if listen is not None else connect))  # type: ignore[arg-type]
     key_expr(session, "forward")  # checks the name
     if key_file is not None and insecure:
@@ -180,4 +186,5 @@ def resolve_options(
         tls=tls,
         priority=priority,
         peer_timeout=wait,
+        console_port=console_port,
     )

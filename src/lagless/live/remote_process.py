@@ -36,7 +36,35 @@ from lagless.messages import Heartbeat
 from lagless.results import MetricValue
 from lagless.safety import CommandedSide, SafeCommandedSide, SafeRemoteSide, SafetyParams, SafetyState
 
-__all__ = ["RemoteLoop", "serve_remote"]
+__all__ = ["RemoteLoop", "guard", "safety_metrics", "serve_remote"]
+
+
+def guard(entry: Plan, half: RemoteHalf, safety: SafetyParams) -> SafeRemoteSide:
+    """``half``'s remote side behind the safety layer: its own control step kept
+    (:class:`~lagless.safety.SafeCommandedSide`) where the plan says it has one, else
+    replaced (:class:`~lagless.safety.SafeRemoteSide`)."""
+    if entry.own_control:
+        side = cast(CommandedSide, half.remote)
+        return SafeCommandedSide(side, safety, drive_messages=entry.drive_messages)
+    return SafeRemoteSide(half.remote, safety)
+
+
+def safety_metrics(safe: SafeRemoteSide, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """The safety layer's counts, and from the series ``safety_state`` and ``drive_force``
+    the time held [s] and the largest drive force [N]."""
+    wd = safe.watchdog
+    state = series["safety_state"]
+    drive = np.linalg.norm(series["drive_force"], axis=1)
+    return {
+        "holding_time_s": float(np.count_nonzero(state == SafetyState.HOLDING) * TICK),
+        "watchdog_timeouts": wd.timeouts,
+        "watchdog_resyncs": wd.resyncs,
+        "deadman_releases": wd.releases,
+        "rejected_commands": wd.rejected,
+        "stale_commands": safe.stale_commands,
+        "heartbeats_received": safe.heartbeats,
+        "max_drive_force_N": float(np.max(drive, initial=0.0)),
+    }
 
 
 class RemoteLoop:
@@ -68,12 +96,7 @@ class RemoteLoop:
         self.config = config
         self.endpoint = endpoint
         self.half: RemoteHalf = entry.build_remote(config, endpoint, rngs, off_loop)
-        self.safe: SafeRemoteSide
-        if entry.own_control:
-            side = cast(CommandedSide, self.half.remote)
-            self.safe = SafeCommandedSide(side, safety, drive_messages=entry.drive_messages)
-        else:
-            self.safe = SafeRemoteSide(self.half.remote, safety)
+        self.safe = guard(entry, self.half, safety)
         self.layout = {**self.half.layout, "safety_state": 1, "drive_force": 3, "last_heard": 1}
         self.units = {"safety_state": "-", "drive_force": "N", "last_heard": "s"}  # of the series added here
         self.heartbeats = 0
@@ -105,21 +128,10 @@ class RemoteLoop:
 
     def metrics(self, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
         """The scenario's remote metrics and the safety layer's counts."""
-        safe = self.safe
-        wd = safe.watchdog
-        state = series["safety_state"]
-        drive = np.linalg.norm(series["drive_force"], axis=1)
         return {
             **self.entry.remote_metrics(self.config, series),
-            "holding_time_s": float(np.count_nonzero(state == SafetyState.HOLDING) * TICK),
-            "watchdog_timeouts": wd.timeouts,
-            "watchdog_resyncs": wd.resyncs,
-            "deadman_releases": wd.releases,
-            "rejected_commands": wd.rejected,
-            "stale_commands": safe.stale_commands,
-            "heartbeats_received": safe.heartbeats,
+            **safety_metrics(self.safe, series),
             "heartbeats_sent_backward": self.heartbeats,
-            "max_drive_force_N": float(np.max(drive, initial=0.0)),
         }
 
     def status(self) -> str:

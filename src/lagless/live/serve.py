@@ -29,7 +29,7 @@ import sys
 import threading
 import traceback
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -50,6 +50,9 @@ from lagless.metrics import link_metrics
 from lagless.priority import loop_priority
 from lagless.results import MetricValue, RunResult, check_writable, keep_recording
 from lagless.run import record_site
+
+if TYPE_CHECKING:  # the console (viser) is imported only when a side serves one
+    from lagless.console.live import LiveConsole
 
 __all__ = ["SideLoop", "inbound_channel", "live_metrics", "serve", "side_result"]
 
@@ -131,13 +134,19 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
             connect_timeout=options.connect_timeout,
         )
         loop: SideLoop | None = None
+        seat: LiveConsole | None = None
         try:
             endpoint = LoopEndpoint(LoopPipe(pipe, inbound, rng))
             if side == "remote":
                 off_loop = options.live.robot_site.perception == "process"
                 loop = RemoteLoop(entry, config, endpoint, own_rngs, options.live.safety, off_loop=off_loop)
             else:
-                loop = LocalLoop(entry, config, endpoint, own_rngs, options.live.link_loss)
+                console = options.console_port is not None
+                loop = LocalLoop(entry, config, endpoint, own_rngs, options.live.link_loss, tap=console)
+                if options.console_port is not None:
+                    from lagless.console.live import LiveConsole
+
+                    seat = LiveConsole(options.scenario, config, loop, options.console_port)
             paced = PacedLoop(REMOTE_SPIN_S if side == "remote" else HAPTIC_SPIN_S)
             loop.schedule(paced.scheduler)
             recorder = record_site(paced.scheduler, f"{side}_recorder", loop, duration, entry.record)
@@ -183,12 +192,16 @@ def serve(options: ServeOptions, *, log: Log = _stderr) -> RunResult | None:
                 if line is not None:
                     log(line)
 
+            if seat is not None:
+                seat.start(paced, log)
             with loop_priority(options.priority, side) as priority:
                 log(f"{name}: loop thread scheduling: {priority}")
                 timing = paced.run(n, clock.to_perf(session.start), stop, on_poll)
             stopped = stop.is_set()
         finally:
             gc.unfreeze()
+            if seat is not None:
+                seat.close(options.out)
             if loop is not None:
                 loop.close()
             pipe.close()

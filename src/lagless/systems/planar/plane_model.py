@@ -73,6 +73,17 @@ class PlaneFeedback:
         self._in_contact = False
 
     @property
+    def rendered_plane(self) -> tuple[list[float], list[float]] | None:
+        """The plane rendered now: a point on it [m] and its unit normal, task frame (None:
+        no model)."""
+        return self._rendered
+
+    @property
+    def in_contact(self) -> bool:
+        """Whether the proxy was on the plane at the last rendered tick."""
+        return self._in_contact
+
+    @property
     def proxy_position(self) -> np.ndarray:
         """The proxy [m] as of the last rendered tick (the device position in free space)."""
         return self._proxy_position

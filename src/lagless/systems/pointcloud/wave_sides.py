@@ -43,7 +43,7 @@ from lagless.codecs.deadband import DeadbandCoder
 from lagless.control import CartesianController
 from lagless.errors import ConfigError
 from lagless.link import Endpoint
-from lagless.local import LocalSide
+from lagless.local import LocalSide, released
 from lagless.messages import NewestOnly, Packet, WaveBackward, WaveForward
 from lagless.operators.device import HapticDevice
 from lagless.safety.side import Actuated
@@ -139,7 +139,9 @@ class WaveLocalSide(LocalSide):
             t, bool(packets), master.force(t, self.device.position, self.device.velocity)
         )
         u = master.u_out
-        if self.coder.update_inplace(u):
+        if not self.device.enabled:  # the deadman released (a console): the robot side holds
+            self.endpoint.send(released(self.device), t)
+        elif self.coder.update_inplace(u):
             self.endpoint.send(master.command(self.device), t)
         held = self.coder.last
         self.hold_energy += 0.5 * (float(held @ held) - float(u @ u)) * TICK

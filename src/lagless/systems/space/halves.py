@@ -187,6 +187,7 @@ class PodLocalHalf(HalfDefaults):
         robot = VirtualRobot()
         robot = VirtualRobot(base=tuple((home - robot.position).tolist()))  # its home is the robot's
         self.device = device = HapticDevice(device_preset(lp.device))
+        self.shape = declared_shape(declared)  # the pod's and the effector's drawings
         propagator = (PodPropagator if lp.propagation == "incremental" else PaperLoopPropagator)(
             pod, setup.delay
         )
@@ -194,7 +195,7 @@ class PodLocalHalf(HalfDefaults):
             make_estimator(setup.estimator, setup),
             propagator,
             robot,
-            LocalContactModel(pod, declared_contact(declared), declared_shape(declared)),
+            LocalContactModel(pod, declared_contact(declared), self.shape),
             ModelSwitch(setup.delay),
             Display(setup.mode),
             home,
@@ -206,7 +207,9 @@ class PodLocalHalf(HalfDefaults):
             max_force=device.params.max_force,
         )
         self.local = LocalSide(device, endpoint, self.feedback, Rate(lp.command_period))
-        mapping = DeviceMapping(origin_x=float(home[0]), origin_y=float(home[1]), scale=lp.scale)
+        self.mapping = mapping = DeviceMapping(
+            origin_x=float(home[0]), origin_y=float(home[1]), scale=lp.scale
+        )
         self.hand = make_hand(self.feedback.display, mapping, operator_rng)
         self.hands = OperatorLoop(self.hand, self.local, setup.arm.hand_mass)
 
