@@ -296,14 +296,15 @@ def _serve(
         shown.thread.start()
         while True:
             run = _run_once(rig, session, page, shown)
-            done.append(run)
-            if out is not None:
-                run.folder = _save(run, rig, session, out / f"run-{len(done)}")
+            if run is not None:  # (None: it ended before it began, nothing to keep)
+                done.append(run)
+                if out is not None:
+                    run.folder = _save(run, rig, session, out / f"run-{len(done)}")
             if stop.is_set() or (runs is not None and len(done) >= runs):
                 break
             values = session.take_reset()
             while values is None and not stop.is_set():  # over: wait for a reset
-                shown.note = f"run over ({run.ended}): press Reset for a new one"
+                shown.note = f"run over ({done[-1].ended}): press Reset for a new one"
                 session.wait()
                 values = session.take_reset()
             if values is None:
@@ -319,8 +320,9 @@ def _serve(
     return done
 
 
-def _run_once(rig: ConsoleRig, session: _Session, page: ConsolePage, shown: Shown) -> ConsoleRun:
-    """One run, to its end; the rig closed at the end."""
+def _run_once(rig: ConsoleRig, session: _Session, page: ConsolePage, shown: Shown) -> ConsoleRun | None:
+    """One run, to its end; the rig closed at the end. None: it was stopped before its first
+    tick."""
     paced = PacedLoop(HAPTIC_SPIN_S)
     rig.schedule(paced.scheduler)
     shown.rig, shown.paced = rig, paced
@@ -362,6 +364,8 @@ def _run_once(rig: ConsoleRig, session: _Session, page: ConsolePage, shown: Show
         page.set_running(False)
     if session.stop.is_set() and ended == "duration" and scheduler.tick < n:
         ended = "stopped"
+    if scheduler.tick == 0:
+        return None
     timing = _joined(stretches, scheduler.tick)
     elapsed = max(time.perf_counter() - wall0, 1e-9)
     late = timing.lateness

@@ -142,9 +142,11 @@ class ConsolePage:
         self._running = False
         self.scenario: ConsoleScene = ConsoleScene()
         self.updates = 0  # update() calls that reached the page
+        self.time = 0.0  # the run's time at the last update [s]
+        self.time_at = float("nan")  # the clock's instant of that update [s]
         scene = self.server.scene
-        scene.add_grid("/scene/grid", width=0.6, height=0.6, cell_size=0.02, section_size=0.1)
-        self.command = scene.add_icosphere("/operator/command", radius=0.006, color=(40, 120, 255))
+        self.grid: viser.GridHandle | None = None
+        self.command = scene.add_icosphere("/operator/command", radius=0.006, color=(0, 70, 200))
         self.force = scene.add_arrows(
             "/operator/force",
             points=np.zeros((1, 2, 3), np.float32),
@@ -166,6 +168,12 @@ class ConsolePage:
         return int(self.server.get_port())
 
     @property
+    def held(self) -> FloatArray:
+        """The device position the handle was last put at [m]."""
+        with self._lock:
+            return self._held.copy()
+
+    @property
     def driver(self) -> int | None:
         """The client id of the driving tab (None: none)."""
         with self._lock:
@@ -178,6 +186,17 @@ class ConsolePage:
         with self._lock:
             self.scenario.remove()
             self.scenario = scenario
+            if self.grid is not None:
+                self.grid.remove()
+            x, y, side = scenario.grid
+            self.grid = self.server.scene.add_grid(
+                "/scene/grid",
+                width=side,
+                height=side,
+                cell_size=side / 30,
+                section_size=side / 6,
+                position=(x, y, 0.0),
+            )
             scenario.add(self.server.scene)
             camera = self.server.initial_camera
             camera.position, camera.look_at = scenario.camera
@@ -228,8 +247,9 @@ class ConsolePage:
         low, high = np.minimum(*corners), np.maximum(*corners)
         seat.handle = seat.client.scene.add_transform_controls(
             "/operator/handle",
-            scale=0.06,
+            scale=self.scenario.handle_scale,
             disable_rotations=True,
+            active_axes=self.scenario.axes,
             translation_limits=tuple(zip(low.tolist(), high.tolist(), strict=True)),  # type: ignore[arg-type]
             position=tuple(self.scenario.to_task(self._held).tolist()),
         )
@@ -314,6 +334,7 @@ class ConsolePage:
                 seat.handle.position = tuple(command.tolist())
             scenario.update(view.time)
             self.status.content = "\n\n".join((*view.status, *scenario.status()))
+        self.time, self.time_at = view.time, self.clock()
         self.updates += 1
 
     def close(self) -> None:

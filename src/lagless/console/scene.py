@@ -62,9 +62,15 @@ class ConsoleScene:
     and its task frame is the device's.
 
     camera: where the page's camera starts, and the point it looks at, task frame [m]
+    axes: the handle's axes that move (a planar task's handle moves in x and y only)
+    handle_scale: the handle's size on the page [m]
+    grid: the floor grid's centre (x, y) and its side, task frame [m]
     """
 
     camera: tuple[Vec3, Vec3] = ((-0.25, -0.3, 0.2), (0.0, 0.0, 0.0))
+    axes: tuple[bool, bool, bool] = (True, True, True)
+    handle_scale = 0.06
+    grid: Vec3 = (0.0, 0.0, 0.6)
 
     def __init__(self, rig: ConsoleSite | None = None) -> None:
         self.rig = rig  # the site it shows

@@ -3,7 +3,8 @@
 The task frame is the device's, relative to the robot's home [m]: the wall as the
 operator's side knows it (its declared place, ``wall_distance``), the robot as the robot
 side last reported it (one backward delay old), beside the handle, so that the delay shows
-at a glance, and a marker where each reported contact began.
+at a glance, and a marker where each reported contact began (the reported force over
+0.5 N, until it is under 0.2 N).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from lagless.console.scene import ConsoleScene, ConsoleSite, Markers
 
 __all__ = ["DirectScene"]
 
-CONTACT_FORCE = 0.5  # [N] of the reported force above which the robot is in contact
+CONTACT_FORCE = (0.5, 0.2)  # [N]: a contact begins above the first, ends below the second
 
 
 class DirectScene(ConsoleScene):
@@ -50,7 +51,8 @@ class DirectScene(ConsoleScene):
         if robot is None:
             return
         self.robot.position = tuple(robot.tolist())
-        touching = force is not None and float(np.linalg.norm(force)) > CONTACT_FORCE
+        pushing = 0.0 if force is None else float(np.linalg.norm(force))
+        touching = pushing > CONTACT_FORCE[1] if self._touching else pushing > CONTACT_FORCE[0]
         if touching and not self._touching:
             self.contacts.mark(robot)
         self._touching = touching

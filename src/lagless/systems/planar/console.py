@@ -25,6 +25,8 @@ __all__ = ["PlaneScene"]
 class PlaneScene(ConsoleScene):
     """The plane model, the proxy, the reported robot (module notes)."""
 
+    axes = (True, True, False)  # a task in the plane: the handle moves in x and y
+
     camera = ((-0.3, -0.35, 0.3), (0.0, 0.05, 0.0))
 
     def __init__(self, rig: ConsoleSite) -> None:

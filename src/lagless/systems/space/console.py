@@ -41,6 +41,9 @@ def _yaw(angle: float) -> tuple[float, float, float, float]:
 class PodScene(ConsoleScene):
     """The pod and the robot, shown and delayed (module notes)."""
 
+    axes = (True, True, False)  # a task in the plane: the handle moves in x and y
+    handle_scale = 0.15
+
     def __init__(self, rig: ConsoleSite) -> None:
         super().__init__(rig)
         half = rig.local
@@ -49,11 +52,10 @@ class PodScene(ConsoleScene):
         self.half = half
         self.height = half.shape.height
         self.mode = str(half.feedback.display.mode.value)
-        home = half.feedback.origin
-        self.camera = (
-            (float(home[0]) - 0.55, float(home[1]) - 0.75, 0.75),
-            (float(home[0]) + 0.15, float(home[1]), self.height),
-        )
+        x, y = (float(v) for v in half.feedback.origin[:2])  # the robot's home
+        # the test-bed from behind the robot: the pods come from up to 1.4 m in front of it
+        self.camera = ((x + 0.2, y - 0.75, 0.85), (x + 0.2, y + 0.45, self.height))
+        self.grid = (x + 0.3, y + 0.5, 2.0)
         self._touching = False
         self._switches = 0
 
