@@ -142,3 +142,18 @@ def test_the_controls_offer_the_round_trip_and_the_mode_where_a_scenario_has_the
     assert set(catching) == {"delay", "mode"} and catching["mode"].choices == ("none", "robot_only", "full")
     direct = {k.name: k for k in knobs(get_scenario("direct").default_config())}
     assert set(direct) == {"delay"} and direct["delay"].label == "round trip [s]"
+
+
+def test_the_knobs_change_the_next_runs_settings_and_a_refused_value_changes_nothing() -> None:
+    import threading
+
+    from lagless.console.app import _Session
+
+    session = _Session("catching", ["delay=1"], 0, threading.Event())
+    assert session.apply({"delay": "1.0", "mode": "full"}) == "press Start to begin"
+    assert session.overrides == ["delay=1"]  # unchanged values add nothing
+    assert session.apply({"delay": "0.5", "mode": "none"}) == "press Start to begin"
+    assert session.config.delay == 0.5 and session.config.mode == "none"
+    for bad in ({"delay": "0.0011"}, {"delay": "soon"}):  # not a multiple of 2 ms; not a number
+        note = session.apply(bad)
+        assert note.startswith("not applied:") and session.config.delay == 0.5

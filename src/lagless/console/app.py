@@ -136,13 +136,13 @@ class _Session:
         """Take the knobs' ``values`` for the next run; returns what became of them, in words
         (a value the config refuses leaves the settings as they were)."""
         before = list(self.overrides)
-        for name, text in values.items():
-            value = getattr(self.config, name)
-            if (float(text) != value) if isinstance(value, float) else (text != str(value)):
-                self.overrides.append(f"{name}={text}")
         try:
+            for name, text in values.items():
+                value = getattr(self.config, name)
+                if (float(text) != value) if isinstance(value, float) else (text != str(value)):
+                    self.overrides.append(f"{name}={text}")
             self.config = apply_overrides(get_scenario(self.scenario).default_config(), self.overrides)
-        except ConfigError as e:
+        except (ConfigError, ValueError) as e:
             self.overrides = before
             return f"not applied: {e}"
         return "press Start to begin"
@@ -160,6 +160,7 @@ class Shown:
         self.note = "press Start to begin"
         self.late: deque[float] = deque(maxlen=_LATENESS_WINDOW)
         self.done = threading.Event()
+        self.errors = 0  # page updates that failed
         self.thread = threading.Thread(target=self._loop, name="console-page", daemon=True)
 
     def _loop(self) -> None:
@@ -168,14 +169,21 @@ class Shown:
             rig, paced = self.rig, self.paced
             if rig is None or paced is None:
                 continue
-            if self.lateness:  # else another reader (a live side's status line) takes them
-                self.late.extend(paced.meter.take())
-            last = rig.person.last
-            force = rig.force()
-            now = paced.scheduler.time
-            rate = self.device.rate_hz if isinstance(self.device, BrowserDevice) else math.nan
-            lines = status_lines(rig, now, self.late, rate, last.enabled, force, self.device.name)
-            self.page.update(ConsoleView(last.position.copy(), force, last.enabled, now, (self.note, *lines)))
+            try:
+                self._show(rig, paced)
+            except Exception as e:  # a display's failure must not end the display
+                self.errors += 1
+                self.note = f"the page's update failed ({type(e).__name__}: {e}); the run goes on"
+
+    def _show(self, rig: ConsoleSite, paced: PacedLoop) -> None:
+        if self.lateness:  # else another reader (a live side's status line) takes them
+            self.late.extend(paced.meter.take())
+        last = rig.person.last
+        force = rig.force()
+        now = paced.scheduler.time
+        rate = self.device.rate_hz if isinstance(self.device, BrowserDevice) else math.nan
+        lines = status_lines(rig, now, self.late, rate, last.enabled, force, self.device.name)
+        self.page.update(ConsoleView(last.position.copy(), force, last.enabled, now, (self.note, *lines)))
 
 
 def status_lines(
