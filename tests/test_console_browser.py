@@ -85,7 +85,7 @@ def test_a_console_session_in_two_tabs(tmp_path: Path) -> None:
 
     from lagless.safety import SafetyState
 
-    thread, got, stop = _console(90.0, out=tmp_path, runs=2)
+    thread, got, stop = _console(90.0, out=tmp_path, runs=2, autostart=False)  # (the tabs load quicker)
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     shot = SCREENSHOTS / "console_direct.png"
     with sync_playwright() as p:
@@ -101,7 +101,7 @@ def test_a_console_session_in_two_tabs(tmp_path: Path) -> None:
             second.get_by_text("Observing").first.wait_for(timeout=20_000)  # read-only
             driver = got["page"].driver
             page.reload()  # and a reload of the first: it drives again
-            page.get_by_role("button", name="Pause").wait_for(timeout=20_000)
+            page.get_by_role("button", name="Start").wait_for(timeout=20_000)
             assert got["page"].driver not in (None, driver)
             assert second.get_by_text("Take the controls").count() == 1
             before = got["page"].updates
@@ -110,6 +110,9 @@ def test_a_console_session_in_two_tabs(tmp_path: Path) -> None:
             page.screenshot(path=str(shot))
             second.screenshot(path=str(SCREENSHOTS / "console_direct_second_tab.png"))
             second.close()  # (two tabs rendering in software starve the two cores)
+            page.get_by_role("button", name="Start").click()
+            page.get_by_role("button", name="Pause").wait_for(timeout=5_000)
+            time.sleep(0.5)
 
             camera = next(iter(got["page"].server.get_clients().values())).camera
             page.mouse.move(*_project(camera, (0.035, 0.0, 0.0)))  # on the gizmo's x arrow
