@@ -25,8 +25,9 @@ import numpy as np
 from lagless.clock import TICK, Rate, Scheduler, StepFn
 from lagless.config import as_dict, check, group, param
 from lagless.control import CartesianController, CartesianGains
+from lagless.couplings.tdpa import PassiveFeedback, TdpaParams
 from lagless.link import Capabilities, Endpoint
-from lagless.local import DirectFeedback, LocalSide
+from lagless.local import DirectFeedback, Feedback, LocalSide
 from lagless.metrics import operator_port_metrics, rms
 from lagless.operators import (
     DEVICE_PRESETS,
@@ -58,6 +59,10 @@ __all__ = [
     "robot_metrics",
     "tracking_metrics",
 ]
+
+
+COUPLINGS = ("direct", "tdpa1")
+"""The bilateral couplings ``direct`` runs with (``--set coupling=NAME``)."""
 
 
 @dataclass(frozen=True)
@@ -96,8 +101,16 @@ class DirectConfig:
     energy_tolerance: float = param(
         0.05, "J", "energy the operator's port may generate and still count as stable", low=0.0, high=100.0
     )
+    coupling: str = param(
+        "direct",
+        "-",
+        "bilateral coupling: direct position-force, or tdpa1 (the one-port passivity controller at "
+        "the operator's port)",
+        choices=COUPLINGS,
+    )
     operator: OperatorParams = group(OperatorParams)
     task: WallTask = group(WallTask)
+    tdpa: TdpaParams = group(TdpaParams)
 
     def __post_init__(self) -> None:
         check(self)
@@ -199,9 +212,11 @@ class DirectLocalHalf(HalfDefaults):
     def __init__(self, config: DirectConfig, endpoint: Endpoint) -> None:
         self.device = HapticDevice(device_preset(config.device))
         self.operator = SimulatedOperator(config.operator, config.task, TICK)
-        self.local = LocalSide(
-            self.device, endpoint, DirectFeedback(config.force_scale), Rate.from_hz(config.command_rate)
-        )
+        feedback: Feedback = DirectFeedback(config.force_scale)
+        if config.coupling == "tdpa1":  # the passivity controller on the displayed force
+            moving = self.device.params.mass + config.operator.hand_mass
+            feedback = PassiveFeedback(feedback, TICK, config.tdpa, self.device.params.max_force, moving)
+        self.local = LocalSide(self.device, endpoint, feedback, Rate.from_hz(config.command_rate))
         self.hands = OperatorLoop(self.operator, self.local, config.operator.hand_mass)
 
     def schedule(self, scheduler: Scheduler) -> None:
