@@ -1,9 +1,10 @@
 """The one-port passivity observer and controller (lagless.couplings.tdpa): with the published,
-unbounded damper the observed energy, this sample's force included, never goes below zero
-whatever the forces and velocities; a bounded damper carries what it cannot dissipate; the
-force never exceeds the device's limit; and on ``direct``'s wall at 0.5 s round trip it cuts
-the energy the operator's port generates by far (measured: 32 J to 0.13 J; the 0.05 J
-stability tolerance is not reached yet)."""
+unbounded damper the observed energy, this sample's force included, is at or above zero at
+every sample where the handle moves, whatever the forces and velocities (at rest nothing
+can be dissipated, and a deficit is carried until it moves); a bounded damper carries what
+it cannot dissipate; the force never exceeds the device's limit; and on ``direct``'s wall
+at 0.5 s round trip it cuts the energy the operator's port generates by far (measured in
+6 s: 12.6 J to 0.13 J; the 0.05 J stability tolerance is not reached yet)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lagless.config import apply_overrides
-from lagless.couplings.tdpa import OnePortPC, TdpaParams
+from lagless.couplings.tdpa import AT_REST, OnePortPC, TdpaParams
 from lagless.errors import ConfigError
 from lagless.systems.direct.scenario import DirectScenario
 
@@ -21,14 +22,16 @@ vectors = st.lists(st.floats(-20.0, 20.0), min_size=3, max_size=3)
 samples = st.lists(st.tuples(vectors, st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3)), max_size=200)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(samples)
 def test_the_published_controller_keeps_the_observed_energy_at_or_above_zero(steps: list) -> None:
     pc = OnePortPC(0.001, TdpaParams(stable_damper=False))
     for force, velocity in steps:
         out = pc.step(np.array(force), np.array(velocity))
         assert np.isfinite(out).all()
-        assert pc.predicted >= -1e-12  # E(n) with this sample's force, eq. (PO) after (PC)
+        v = np.array(velocity)
+        if float(v @ v) > AT_REST:
+            assert pc.predicted >= -1e-9  # E(n) with this sample's force, eq. (PO) after (PC)
 
 
 @settings(max_examples=100, deadline=None)

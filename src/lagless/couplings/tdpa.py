@@ -53,9 +53,11 @@ from lagless.local import Feedback
 from lagless.messages import Message, Packet
 from lagless.operators import HapticDevice
 
-__all__ = ["OnePortPC", "PassiveFeedback", "TdpaParams"]
+__all__ = ["AT_REST", "OnePortPC", "PassiveFeedback", "TdpaParams"]
 
 FloatArray = npt.NDArray[np.float64]
+
+AT_REST = 1e-12  # [m²/s²]: a handle slower than 1 µm/s is at rest (no damper: it could not dissipate)
 
 
 @dataclass(frozen=True)
@@ -109,7 +111,7 @@ class OnePortPC:
         before = self.energy - dt * float(f @ v)  # E'(n)
         speed2 = float(v @ v)
         self.damping = 0.0
-        if before < 0.0 and speed2 > self.params.min_speed**2 and speed2 > 0.0:
+        if before < 0.0 and speed2 > max(self.params.min_speed**2, AT_REST):
             alpha = min(-before / (dt * speed2), self.max_damping)
             if self.params.max_force > 0.0:
                 alpha = min(alpha, self.params.max_force / math.sqrt(speed2))
