@@ -5,6 +5,7 @@ where no chromium is installed. Screenshots go to ``runs/screenshots/``."""
 from __future__ import annotations
 
 import shutil
+import signal
 import threading
 import time
 from pathlib import Path
@@ -393,7 +394,7 @@ def test_a_live_operators_side_is_driven_from_its_console(tmp_path: Path) -> Non
     from served import serve_pair
 
     port = free_port()
-    common = ["--insecure", "--duration", "20", "--delay", "0.1"]
+    common = ["--insecure", "--duration", "120", "--delay", "0.1"]  # ended by Ctrl-C below
     remote_out, local_out = tmp_path / "remote", tmp_path / "local"
     remote, local = serve_pair(
         tmp_path,
@@ -422,9 +423,11 @@ def test_a_live_operators_side_is_driven_from_its_console(tmp_path: Path) -> Non
                 time.sleep(1.5)
                 page.screenshot(path=str(SCREENSHOTS / "console_live_direct.png"))
                 page.mouse.up()
-                time.sleep(1.0)
+                time.sleep(1.5)
             finally:
                 browser.close()
+        for side in (local, remote):  # Ctrl-C: each side ends cleanly and writes its outputs
+            side.proc.send_signal(signal.SIGINT)
         assert local.wait(60) == 0, local.stderr
         assert remote.wait(60) == 0, remote.stderr
     finally:
@@ -440,4 +443,4 @@ def test_a_live_operators_side_is_driven_from_its_console(tmp_path: Path) -> Non
         f"live console: the handle moved {1e3 * moved:.1f} mm, the robot reached x = {1e3 * reached:.1f} mm"
     )
     assert moved > 0.01 and reached > 0.5 * moved
-    assert robot.metrics["deadman_releases"] >= 1
+    assert robot.metrics["deadman_releases"] >= 1, local.stderr + remote.stderr
