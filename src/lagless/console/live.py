@@ -47,7 +47,7 @@ class LiveConsole:
         self.device = BrowserDevice()
         self.inputs = InputLog()
         self.person = seat_person(self.local, self.device, time.monotonic, self.inputs)
-        reach = self.local.local.device.params.workspace
+        reach = self.person.mapping.params.limits
         title = f"lagless serve local {scenario}"
         self.page = ConsolePage(port, self.device, time.monotonic, reach, (), None, title)
         self.page.show(console_scene(scenario)(self))

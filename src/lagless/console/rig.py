@@ -97,9 +97,9 @@ class ConsoleRig:
         self.remote: RemoteHalf = self.plan.build_remote(config, self.link.remote, streams.remote, False)
         self.local: LocalHalf = self.plan.build_local(config, self.reports, streams.local, False)
         self.safe = guard(self.plan, self.remote, SafetyParams() if safety is None else safety)
-        self.reach: tuple[float, float, float] = self.local.local.device.params.workspace
         self.inputs = InputLog()
         self.person = seat_person(self.local, device, clock, self.inputs)
+        self.reach = self.person.mapping.params.limits  # the device's workspace
         self.duration = self.plan.duration(config)
         self._recorders: tuple[Recorder, Recorder, Recorder] | None = None
 

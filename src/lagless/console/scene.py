@@ -115,7 +115,6 @@ class Markers:
 
     def __init__(self, scene: viser.SceneApi, name: str, color: tuple[int, int, int], size: float) -> None:
         self.points: deque[FloatArray] = deque(maxlen=64)
-        self._color = color
         self.handle = scene.add_point_cloud(
             name, points=np.zeros((1, 3), np.float32), colors=color, point_size=size, visible=False
         )

@@ -19,11 +19,9 @@ from __future__ import annotations
 from types import ModuleType
 from typing import Any
 
-import numpy as np
-
 from lagless.devices.base import DeviceSample
 from lagless.devices.optional import import_optional
-from lagless.devices.rate import RateIntegrator, RateParams
+from lagless.devices.rate import RateDevice, RateParams
 from lagless.errors import ConfigError
 
 __all__ = ["GamepadDevice"]
@@ -33,7 +31,7 @@ STICKS = ((1, -1.0), (0, -1.0), (3, -1.0))
 negative) is +y, right stick up (axis 3 negative) is +z."""
 
 
-class GamepadDevice:
+class GamepadDevice(RateDevice):
     """The first gamepad SDL finds (module notes).
 
     rate: how the sticks' deflection moves the handle
@@ -42,7 +40,6 @@ class GamepadDevice:
     """
 
     name = "gamepad"
-    has_motors = False
 
     def __init__(
         self,
@@ -59,28 +56,20 @@ class GamepadDevice:
             raise ConfigError("no gamepad found: connect one, or choose another --device")
         self.stick = self.pygame.joystick.Joystick(0)
         self.stick.init()
-        self.motion = RateIntegrator(rate)
-        self.buttons = (deadman_button, clutch_button)
-        self._open = True
+        super().__init__(rate, deadman_button, clutch_button)
 
     def read(self, now: float) -> DeviceSample:
         """Pump SDL's events, then the sticks and the buttons, integrated to ``now`` [s]."""
-        if not self._open:
-            return DeviceSample(self.motion.position.copy(), np.zeros(3), (), fresh=False)
+        if not self.open:
+            return self.sample((0.0, 0.0, 0.0), [], now)
         self.pygame.event.pump()
         stick = self.stick
         axes = stick.get_numaxes()
         deflection = [sign * stick.get_axis(axis) if axis < axes else 0.0 for axis, sign in STICKS]
-        self.motion.step(deflection, now)
         count = stick.get_numbuttons()
-        pressed = tuple(bool(stick.get_button(b)) if b < count else False for b in self.buttons)
-        return DeviceSample(self.motion.position.copy(), self.motion.velocity.copy(), pressed)
+        held = [bool(stick.get_button(b)) if b < count else False for b in range(max(self.buttons) + 1)]
+        return self.sample(deflection, held, now)
 
-    def send_force(self, force: np.ndarray) -> None:
-        """No force display on a gamepad."""
-
-    def close(self) -> None:
-        """Let SDL go (idempotent)."""
-        if self._open:
-            self._open = False
-            self.pygame.quit()
+    def release(self) -> None:
+        """Let SDL go."""
+        self.pygame.quit()

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from lagless.devices.base import DeviceSample
 from lagless.errors import ConfigError
 
-__all__ = ["RateIntegrator", "RateParams"]
+__all__ = ["RateDevice", "RateIntegrator", "RateParams"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -73,3 +74,42 @@ class RateIntegrator:
         moved = np.clip(self.position + wanted * dt, -self._reach, self._reach)
         self.velocity = np.where(moved == self.position + wanted * dt, wanted, 0.0)
         self.position = moved
+
+
+class RateDevice:
+    """What a rate-controlled device adapter shares: the integrator, the deadman's and the
+    clutch's button indices (reported in that order), no force display, and a close that
+    releases the library once. A subclass reads its library and calls :meth:`sample`, and
+    gives :meth:`release`.
+
+    rate: how the deflection moves the handle
+    deadman_button, clutch_button: the library's indices of the two buttons
+    """
+
+    has_motors = False
+
+    def __init__(self, rate: RateParams | None, deadman_button: int, clutch_button: int) -> None:
+        self.motion = RateIntegrator(rate)
+        self.buttons = (deadman_button, clutch_button)
+        self.open = True
+
+    def sample(self, deflection: npt.ArrayLike, held: list[bool], now: float) -> DeviceSample:
+        """The reading from the ``deflection`` (3,) [-] and the ``held`` buttons (the library's
+        order) at ``now`` [s]; a closed device's is not fresh."""
+        if not self.open:
+            return DeviceSample(self.motion.position.copy(), np.zeros(3), (), fresh=False)
+        self.motion.step(deflection, now)
+        pressed = tuple(bool(held[b]) if b < len(held) else False for b in self.buttons)
+        return DeviceSample(self.motion.position.copy(), self.motion.velocity.copy(), pressed)
+
+    def send_force(self, force: np.ndarray) -> None:
+        """No force display."""
+
+    def release(self) -> None:
+        """Let the library go (the subclass's)."""
+
+    def close(self) -> None:
+        """Release the device (idempotent)."""
+        if self.open:
+            self.open = False
+            self.release()

@@ -16,17 +16,15 @@ from __future__ import annotations
 from types import ModuleType
 from typing import Any
 
-import numpy as np
-
 from lagless.devices.base import DeviceSample
 from lagless.devices.optional import import_optional
-from lagless.devices.rate import RateIntegrator, RateParams
+from lagless.devices.rate import RateDevice, RateParams
 from lagless.errors import ConfigError
 
 __all__ = ["SpaceMouseDevice"]
 
 
-class SpaceMouseDevice:
+class SpaceMouseDevice(RateDevice):
     """The first SpaceMouse pyspacemouse finds (module notes).
 
     rate: how the cap's deflection moves the handle
@@ -35,7 +33,6 @@ class SpaceMouseDevice:
     """
 
     name = "spacemouse"
-    has_motors = False
 
     def __init__(
         self,
@@ -45,30 +42,21 @@ class SpaceMouseDevice:
         library: ModuleType | Any = None,
     ) -> None:
         self.library = library if library is not None else import_optional("pyspacemouse", "spacemouse")
-        self.device = self.library.open()
-        if not self.device:
+        device = self.library.open()
+        if not device:
             raise ConfigError("no SpaceMouse found: connect one, or choose another --device")
-        self.motion = RateIntegrator(rate)
-        self.buttons = (deadman_button, clutch_button)
-        self._open = True
+        # the opened device's own read and close where it has them, else the module's
+        self._reader = device if hasattr(device, "read") else self.library
+        self._closer = device if hasattr(device, "close") else self.library
+        super().__init__(rate, deadman_button, clutch_button)
 
     def read(self, now: float) -> DeviceSample:
         """The cap's newest state, integrated to ``now`` [s]."""
-        if not self._open:
-            return DeviceSample(self.motion.position.copy(), np.zeros(3), (), fresh=False)
-        reader = self.device if hasattr(self.device, "read") else self.library
-        state = reader.read()
-        self.motion.step((state.x, state.y, state.z), now)
-        held = list(getattr(state, "buttons", ()))
-        pressed = tuple(bool(held[b]) if b < len(held) else False for b in self.buttons)
-        return DeviceSample(self.motion.position.copy(), self.motion.velocity.copy(), pressed)
+        if not self.open:
+            return self.sample((0.0, 0.0, 0.0), [], now)
+        state = self._reader.read()
+        return self.sample((state.x, state.y, state.z), list(getattr(state, "buttons", ())), now)
 
-    def send_force(self, force: np.ndarray) -> None:
-        """No force display on a SpaceMouse."""
-
-    def close(self) -> None:
-        """Close the device (idempotent)."""
-        if self._open:
-            self._open = False
-            closer = self.device if hasattr(self.device, "close") else self.library
-            closer.close()
+    def release(self) -> None:
+        """Close the device."""
+        self._closer.close()
