@@ -7,7 +7,10 @@ towards the robot at a speed drawn in [speed_min, speed_max], ``angle_min``-``an
 off the x axis (from the +x side), aimed at a point ``cross_min``-``cross_max`` to the left
 or right of the robot's home (the gripper has to move there: at home it would meet the pod
 off the middle of its face, a hit, or miss it), a little turned (``yaw_spread``) and
-spinning (``spin_std``), as a person pushes it. The simulated operator
+spinning (``spin_std``), as a person pushes it. Trial k draws from its own stream of the
+seed (:func:`~lagless.systems.space.trial.trial_generator`: ``SeedSequence(seed,
+spawn_key=(k,))``; each attempt spawns the launch's and the run's generators from it), so
+that ``trials=1, first_trial=k`` runs exactly the k-th trial of a longer run. The simulated operator
 (:class:`lagless.systems.space.interceptor.InterceptingOperator`) watches the display in the chosen mode and
 moves the gripper to intercept. The world judges the first contact: a catch (the latch
 engaged), else a hit. A trial ends at a catch (plus ``after_catch``), when the pod has
@@ -44,7 +47,7 @@ from lagless.systems.space.interceptor import DeviceMapping, InterceptingOperato
 from lagless.systems.space.pod_state import ButterworthParams
 from lagless.systems.space.report import catching_result
 from lagless.systems.space.setup import ESTIMATORS, Launch, SpaceLinkParams, TrialSetup, check_delay, setup_of
-from lagless.systems.space.trial import TrialRecord, run_trial, trial_progress
+from lagless.systems.space.trial import TrialRecord, run_trial, trial_generator, trial_progress
 from lagless.systems.space.trial_plan import trial_plan
 from lagless.systems.space.world import PodWorld, PodWorldParams
 
@@ -62,6 +65,9 @@ class CatchingConfig:
         "full", "-", "display: delayed (none), robot_only or full prediction", choices=DISPLAY_MODES
     )
     trials: int = param(5, "-", "trials (Table I: 5 per delay and mode)", low=1, high=1000)
+    first_trial: int = param(
+        0, "-", "index of the first trial: trial k's draws are the seed's k-th stream", low=0, high=1_000_000
+    )
     duration: float = param(
         0.0,
         "s",
@@ -222,7 +228,7 @@ def _catching_streams(seed: int) -> Streams:
     """The streams of the first attempt of the first trial, as :meth:`SpaceCatching.run`
     draws them from ``seed``: the launch's, the world's and the tracker's on the remote
     side, the operator's on the local side."""
-    draw_rng, trial_rng = np.random.default_rng(seed).spawn(2)
+    draw_rng, trial_rng = trial_generator(seed, 0).spawn(2)
     world_rng, link_rng, tracker_rng, operator_rng = trial_rng.spawn(4)
     return Streams(link_rng, (draw_rng, world_rng, tracker_rng), (operator_rng,))
 
@@ -250,12 +256,12 @@ class SpaceCatching:
         on_progress: ProgressFn | None = None,
         profile: bool = False,
     ) -> RunResult:
-        rng = np.random.default_rng(seed)
         setup = config.setup()
         home = robot_home()
         trial = _CatchingTrial()
         records: list[list[TrialRecord]] = []  # per trial, its attempts
         for k in range(config.trials):
+            rng = trial_generator(seed, config.first_trial + k)  # each trial its own stream
             attempts: list[TrialRecord] = []
             for _ in range(config.max_attempts):
                 draw_rng, trial_rng = rng.spawn(2)

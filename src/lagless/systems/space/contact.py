@@ -2,7 +2,9 @@
 mechanics (the space paper, Sec. IV-B, Figs. 6-7).
 
 The robot carries the foam pad. Three cases (``case``), each tried ``trials`` times with new
-noise:
+noise (trial k's from its own stream of the seed, ``SeedSequence(seed, spawn_key=(k,))``:
+:func:`~lagless.systems.space.trial.trial_generator`; ``trials=1, first_trial=k`` runs the
+k-th trial alone):
 
 * ``push`` (Fig. 6, left): the pod rests ``gap`` in front of the pad; the operator pushes it
   in +y and draws back;
@@ -49,7 +51,7 @@ from lagless.systems.space.report import (
     trial_result,
 )
 from lagless.systems.space.setup import ESTIMATORS, Launch, SpaceLinkParams, TrialSetup, check_delay, setup_of
-from lagless.systems.space.trial import TrialRecord, run_trial, trial_progress
+from lagless.systems.space.trial import TrialRecord, run_trial, trial_generator, trial_progress
 from lagless.systems.space.trial_plan import trial_plan
 from lagless.systems.space.world import PodWorldParams
 
@@ -68,6 +70,9 @@ class ContactConfig:
     )
     case: str = param("push", "-", "push from rest (+y), stop and push back, side push (-x)", choices=CASES)
     trials: int = param(5, "-", "trials of the case (the paper: five)", low=1, high=1000)
+    first_trial: int = param(
+        0, "-", "index of the first trial: trial k's draws are the seed's k-th stream", low=0, high=1_000_000
+    )
     duration: float = param(
         0.0, "s", "time limit of each trial (0: the plan's end plus 1 s)", low=0.0, high=3600.0
     )
@@ -194,7 +199,7 @@ class _ContactTrial:
 def _contact_streams(seed: int) -> Streams:
     """The streams of the first trial, as :meth:`SpaceContact.run` draws them from ``seed``:
     the world's and the tracker's on the remote side, the operator's on the local side."""
-    (trial_rng,) = np.random.default_rng(seed).spawn(1)
+    trial_rng = trial_generator(seed, 0)
     world_rng, link_rng, tracker_rng, operator_rng = trial_rng.spawn(4)
     return Streams(link_rng, (world_rng, tracker_rng), (operator_rng,))
 
@@ -220,7 +225,6 @@ class SpaceContact:
         on_progress: ProgressFn | None = None,
         profile: bool = False,
     ) -> RunResult:
-        rng = np.random.default_rng(seed)
         setup = config.setup()
         trial = _ContactTrial()
         launch, make_hand, duration = trial.launch(config, None), trial.hand(config), trial.longest(config)
@@ -229,7 +233,13 @@ class SpaceContact:
             progress = trial_progress(on_progress, k, config.trials)
             records.append(
                 run_trial(
-                    setup, launch, make_hand, duration, rng.spawn(1)[0], on_progress=progress, profile=profile
+                    setup,
+                    launch,
+                    make_hand,
+                    duration,
+                    trial_generator(seed, config.first_trial + k),  # each trial its own stream
+                    on_progress=progress,
+                    profile=profile,
                 )
             )
         contact_y = float("-inf")  # the free flight ends at the first contact

@@ -49,6 +49,7 @@ __all__ = [
     "TrialRecord",
     "replay_predictions",
     "run_trial",
+    "trial_generator",
     "trial_progress",
 ]
 
@@ -56,6 +57,14 @@ FloatArray = npt.NDArray[np.float64]
 
 RECORD_EVERY = Rate(2)
 """A trial's series are recorded every 2 ms (the control period)."""
+
+
+def trial_generator(seed: int, trial: int) -> np.random.Generator:
+    """The random stream of trial ``trial`` (from 0) of a run seeded ``seed``: its own child of
+    the seed, ``SeedSequence(seed, spawn_key=(trial,))`` (what the seed's generator would
+    spawn as its ``trial``-th child), so that any one trial runs alone with the numbers it
+    has among the others (``first_trial``)."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(trial,))))
 
 
 def trial_progress(
