@@ -1,4 +1,5 @@
-"""The ``lagless`` command line: list, params, run, demo, bench, reproduce, merge, serve.
+"""The ``lagless`` command line: list, params, run, sweep, report, demo, bench, reproduce, merge,
+serve.
 
 Every error from bad input ends the program with exit status 2 and one line on stderr,
 ``lagless: error: ...``, and no traceback; a live side whose run ended but whose result
@@ -95,6 +96,20 @@ def _build_parser() -> _Parser:
     r.add_argument("--json", action="store_true", help="print the metrics as JSON on stdout")
     r.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter")
 
+    sw = sub.add_parser("sweep", help="run a scenario over a grid of parameters and seeds, on Dask")
+    sw.add_argument("scenario")
+    sw.add_argument(
+        "--grid", action="append", default=[], metavar="KEY=V1,V2,...", help="sweep a parameter over values"
+    )
+    sw.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter")
+    sw.add_argument("--seeds", default="0", help="seeds: A-B ranges and comma lists, e.g. 0-19 (default 0)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786")
+    sw.add_argument("--workers", type=_positive, help="worker processes of the local cluster (default: CPUs)")
+    sw.add_argument("--out", type=Path, help="output folder (default runs/sweep/SCENARIO)")
+
+    rep = sub.add_parser("report", help="draw a sweep's figures and print its summary")
+    rep.add_argument("folder", type=Path, metavar="DIR", help="a sweep's --out folder")
+
     d = sub.add_parser("demo", help="run direct at 0 s and 0.5 s delay and compare them")
     d.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder (default runs/demo)")
 
@@ -114,6 +129,9 @@ def _build_parser() -> _Parser:
     b.add_argument(
         "--console-seconds", type=_nonnegative, default=10.0, help="length of each console run (default 10)"
     )
+    b.add_argument(
+        "--sweep", action="store_true", help="instead: sweep throughput on 1 and 2 workers, Dask's overhead"
+    )
 
     mg = sub.add_parser("merge", help="put the two sides' outputs of a live run together")
     mg.add_argument("folders", nargs=2, type=Path, metavar="DIR", help="each side's --out folder")
@@ -124,6 +142,9 @@ def _build_parser() -> _Parser:
     rp.add_argument("paper", choices=_PAPERS, help="the paper: " + ", ".join(_PAPERS))
     rp.add_argument("--out", type=Path, help="output folder (default runs/reproduce/PAPER)")
     rp.add_argument("--seed", type=_seed, default=0, help="seed of every random draw (default 0)")
+    rp.add_argument(
+        "--trials", type=_positive, help="space: trials per cell of Table I, run as a sweep (default 5)"
+    )
 
     c = sub.add_parser("console", help="drive a scenario yourself, from the browser")
     c.add_argument("scenario")
@@ -295,6 +316,30 @@ def _cmd_run(console: Console, args: argparse.Namespace) -> None:
         print_table(console, _metrics_table(result))
 
 
+def _cmd_sweep(console: Console, args: argparse.Namespace) -> None:
+    from lagless.sweep import SweepSpec, parse_grid, parse_seeds, run_sweep
+
+    if args.workers is not None and args.scheduler is not None:
+        raise ConfigError("--workers sizes the local cluster; a --scheduler's cluster has its own workers")
+    spec = SweepSpec.of_grid(args.scenario, parse_grid(args.grid), args.set, parse_seeds(args.seeds))
+    out = Path("runs/sweep") / args.scenario if args.out is None else args.out
+    done = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers)
+    console.print(
+        f"{done.tasks} tasks: {done.ran} run now, {done.tasks - done.ran} done before, {done.errors} with an "
+        f"error; wrote {', '.join(str(p) for p in done.tables)}",
+        highlight=False,
+    )
+
+
+def _cmd_report(console: Console, folder: Path) -> None:
+    from lagless.sweep.report import make_report
+    from lagless.sweep.summary import print_summary
+
+    report = make_report(folder)
+    print_summary(console, report)
+    console.print(f"figures: {', '.join(str(p) for p in report.figures)}", highlight=False)
+
+
 def _cmd_demo(console: Console, out: Path) -> None:
     from lagless.report import plot_comparison
     from lagless.results import Panel
@@ -374,15 +419,18 @@ def _cmd_merge(console: Console, folders: list[Path], out: Path | None, as_json:
         print_table(console, _metrics_table(result))
 
 
-def _cmd_reproduce(console: Console, paper: str, out: Path | None, seed: int) -> None:
+def _cmd_reproduce(console: Console, paper: str, out: Path | None, seed: int, trials: int | None) -> None:
     from lagless.scenarios.papers import PAPERS
 
     if paper not in PAPERS:
         raise ConfigError(f"unknown paper {paper!r}; papers: {', '.join(PAPERS)}")
+    if trials is not None and paper != "space":
+        raise ConfigError(f"--trials is for reproduce space; {paper} has no trials to count")
     out = Path("runs/reproduce") / paper if out is None else out
     check_writable(out)
     reproduction = PAPERS[paper]
-    summary = reproduction.run(out, seed=seed, on_progress_factory=progress_bar)
+    extra = {} if trials is None else {"trials": trials}
+    summary = reproduction.run(out, seed=seed, on_progress_factory=progress_bar, **extra)
     console.print(f"summary: {summary}", highlight=False)
     console.print(f"figures: {', '.join(str(out / name) for name in reproduction.figures)}", highlight=False)
 
@@ -398,6 +446,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             _cmd_params(console, args.scenario, args.json)
         elif args.command == "run":
             _cmd_run(console, args)
+        elif args.command == "sweep":
+            _cmd_sweep(console, args)
+        elif args.command == "report":
+            _cmd_report(console, args.folder)
         elif args.command == "demo":
             _cmd_demo(console, args.out)
         elif args.command == "bench":
@@ -405,6 +457,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 _cmd_bench_live(console, args.live_seconds, args.json)
             elif args.console:
                 _cmd_bench_console(console, args.console_seconds, args.json)
+            elif args.sweep:
+                from lagless.bench.sweep import print_sweep_bench, sweep_bench
+
+                rows = sweep_bench()
+                if args.json:
+                    print(json.dumps(rows, indent=2))
+                else:
+                    print_sweep_bench(console, rows)
             else:
                 from lagless.bench.suite import run_bench
 
@@ -412,7 +472,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     raise ConfigError(f"--repeat must be >= 1, got {args.repeat}")
                 run_bench(console, duration=args.duration, repeat=args.repeat, as_json=args.json)
         elif args.command == "reproduce":
-            _cmd_reproduce(console, args.paper, args.out, args.seed)
+            _cmd_reproduce(console, args.paper, args.out, args.seed, args.trials)
         elif args.command == "merge":
             _cmd_merge(console, args.folders, args.out, args.json)
         elif args.command == "console":

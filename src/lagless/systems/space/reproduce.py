@@ -2,8 +2,11 @@
 Table I and the prediction errors next to what the runs measured.
 
 It runs ``catching`` at every cell of Table I (the display modes and delays the paper tried,
-five trials each), and ``contact`` for each of its cases (Figs. 6-7, five trials each); keeps
-each run's outputs (``metrics.json``, ``run.mcap``, figures) in a folder of its own; copies
+five trials each, or ``trials``) as a sweep (:mod:`lagless.sweep`: one task per trial, on a
+local Dask cluster, its tables in ``catching_sweep/``, each cell's counts its trials'
+sums), and ``contact`` for each of its cases (Figs. 6-7, five trials each); keeps each
+contact run's outputs (``metrics.json``, ``run.mcap``, figures) and those of the first
+catching trial at 1 s with full prediction (Fig. 5) in a folder of its own; copies
 the figures that correspond to the paper's Figs. 5-7 to the top of ``out``; and writes
 ``summary.md``: the catch table, the RMSE of the prediction for both estimators and the local
 model's error, paper against measured, and whether Table I's trend holds (the full
@@ -17,12 +20,15 @@ import shutil
 from collections.abc import Sequence
 from contextlib import nullcontext
 from pathlib import Path
+from typing import Any
 
 from lagless.config import apply_overrides
 from lagless.report.claims import metric_text
 from lagless.report.reproduce import ProgressFactory
 from lagless.results import RunResult
 from lagless.scenarios import get_scenario
+from lagless.sweep import SweepSpec, run_sweep
+from lagless.sweep.table import read_table
 from lagless.systems.space.contact import CASES
 
 __all__ = ["SPACE_FIGURES", "TABLE_I", "reproduce_space"]
@@ -72,24 +78,25 @@ def _rmse_text(value: object) -> str:
     return f"{_cm(value.get('x'))} / {_cm(value.get('y'))}"
 
 
-def _trend(catching: dict[tuple[str, float], RunResult]) -> tuple[bool, bool]:
+def _cell_rmse_text(cell: dict[str, Any], name: str) -> str:
+    """A sweep cell's RMSE (columns ``NAME.x``, ``NAME.y``: the mean over its trials)."""
+    return f"{_cm(cell.get(name + '.x'))} / {_cm(cell.get(name + '.y'))}"
+
+
+def _trend(catching: dict[tuple[str, float], dict[str, Any]]) -> tuple[bool, bool]:
     """Whether the full prediction caught in every trial at every delay, and whether the other
     modes catch no more at a longer delay than at a shorter one (and fewer at the longest)."""
-    full = all(
-        int(r.metrics["catches"]) == int(r.config["trials"])  # type: ignore[arg-type]
-        for (mode, _), r in catching.items()
-        if mode == "full"
-    )
+    full = all(int(r["catches"]) == int(r["trials"]) for (mode, _), r in catching.items() if mode == "full")
     degrade = True
     for mode in ("none", "robot_only"):
         delays = sorted(d for (m, d) in catching if m == mode)
-        counts = [int(catching[(mode, d)].metrics["catches"]) for d in delays]  # type: ignore[arg-type]
+        counts = [int(catching[(mode, d)]["catches"]) for d in delays]
         degrade = degrade and all(b <= a for a, b in itertools.pairwise(counts)) and counts[-1] < counts[0]
     return full, degrade
 
 
 def _summary(
-    catching: dict[tuple[str, float], RunResult],
+    catching: dict[tuple[str, float], dict[str, Any]],
     contact: dict[str, RunResult],
     seed: int,
     overrides: Sequence[str],
@@ -104,11 +111,13 @@ def _summary(
         "",
         "## Table I: catching",
         "",
+        f"{next(iter(catching.values()))['trials']} trials per cell, each trial a task of the sweep in"
+        " `catching_sweep/` (`results.csv` per trial, `cells.csv` per cell).",
+        "",
         "| Display | Delay [s] | Paper catches / misses / hits | Measured catches / misses / hits |",
         "|---|---|---|---|",
     ]
-    for (mode, delay), run in catching.items():
-        m = run.metrics
+    for (mode, delay), m in catching.items():
         paper = TABLE_I.get((mode, delay))
         paper_text = "-" if paper is None else " / ".join(str(v) for v in paper)
         lines.append(
@@ -124,16 +133,17 @@ def _summary(
         "",
         "## Prediction error after convergence (RMSE x / y, cm)",
         "",
+        "Measured: the mean over the trials of each trial's RMSE.",
+        "",
         "| Delay [s] | Paper (finite difference + Butterworth) | Measured, Butterworth | Measured, UKF |",
         "|---|---|---|---|",
     ]
     for delay, (px, py) in _PAPER_RMSE.items():
-        found = catching.get(("full", delay))
-        m = found.metrics if found is not None else {}
+        m = catching.get(("full", delay), {})
         lines.append(
             f"| {metric_text(delay)} | {_cm(px)} / {_cm(py)} | "
-            f"{_rmse_text(m.get('prediction_rmse_m_butterworth'))} | "
-            f"{_rmse_text(m.get('prediction_rmse_m_ukf'))} |"
+            f"{_cell_rmse_text(m, 'prediction_rmse_m_butterworth')} | "
+            f"{_cell_rmse_text(m, 'prediction_rmse_m_ukf')} |"
         )
     lines += [
         "",
@@ -153,10 +163,10 @@ def _summary(
             f"| {case} | {err_text} | {paper_error} | {metric_text(local)} | {m.get('contacts')} | "
             f"{metric_text(m.get('max_operator_force_N'))} |"
         )
-    rtf = [float(r.metrics["real_time_factor"]) for r in catching.values()]  # type: ignore[arg-type]
+    rtf = [float(r["real_time_factor"]) for r in catching.values()]
     lines += [
         "",
-        f"Real-time factor of the catching runs: {min(rtf):.1f} to {max(rtf):.1f}.",
+        f"Real-time factor of the catching cells (mean over their trials): {min(rtf):.1f} to {max(rtf):.1f}.",
         "",
         "## Figures",
         "",
@@ -165,6 +175,7 @@ def _summary(
         "- `fig7_side_push.png`, `fig7_robot.png`: the side push; device, virtual and remote robot (Fig. 7)",
         "",
         "Every run's folder also holds its `metrics.json`, `run.mcap` and its other figures.",
+        "Every catching trial's metrics are a row of `catching_sweep/results.csv`.",
         "",
     ]
     return "\n".join(lines)
@@ -175,21 +186,33 @@ def reproduce_space(
     seed: int = 0,
     on_progress_factory: ProgressFactory | None = None,
     overrides: Sequence[str] = (),
+    trials: int = 5,
+    workers: int | None = None,
 ) -> Path:
     """Run the experiments, write their outputs, figures and ``summary.md`` into ``out``;
-    returns the summary's path (see the module docstring). ``overrides`` apply to every run."""
+    returns the summary's path (see the module docstring). ``overrides`` apply to every run;
+    ``trials`` per cell of Table I, swept on ``workers`` local processes (default: one per CPU)."""
     out = Path(out)
     factory: ProgressFactory = on_progress_factory or (lambda _description: nullcontext(None))
+    spec = SweepSpec(
+        "catching",
+        {
+            "mode": tuple(dict.fromkeys(m for m, _ in TABLE_I)),
+            "delay": tuple(dict.fromkeys(f"{d:g}" for _, d in TABLE_I)),
+        },
+        tuple((mode, f"{delay:g}") for mode, delay in TABLE_I),
+        (*overrides, f"trials={trials}"),
+        (seed,),
+    )
+    run_sweep(spec, out / "catching_sweep", workers=workers, progress=on_progress_factory is not None)
+    cells = read_table(out / "catching_sweep" / "cells.parquet")
+    catching = {(str(c["mode"]), float(c["delay"])): c for c in cells}
     catching_scenario = get_scenario("catching")
-    catching: dict[tuple[str, float], RunResult] = {}
-    for mode, delay in TABLE_I:
-        config = apply_overrides(
-            catching_scenario.default_config(), [*overrides, f"mode={mode}", f"delay={delay}"]
-        )
-        with factory(f"catching, {mode}, {delay:g} s") as update:
-            run = catching_scenario.run(config, seed=seed, on_progress=update)
-        run.save(out / f"catching_{mode}_{delay:g}s")
-        catching[(mode, delay)] = run
+    shown = apply_overrides(
+        catching_scenario.default_config(), [*overrides, "mode=full", "delay=1", "trials=1"]
+    )
+    with factory("catching, full, 1 s, trial 1") as update:
+        catching_scenario.run(shown, seed=seed, on_progress=update).save(out / "catching_full_1s")
     contact_scenario = get_scenario("contact")
     contact: dict[str, RunResult] = {}
     for case in CASES:
