@@ -12,8 +12,9 @@ def run(*settings: str, seed: int = 0):
     return scenario.run(apply_overrides(scenario.default_config(), list(settings)), seed=seed)
 
 
-def test_no_delay_is_stable_and_presses_as_asked():
-    result = run("delay=0")
+def test_no_delay_is_stable_and_presses_as_asked(default_run):
+    result = default_run("direct", 0)  # its defaults: no delay
+    assert result.config["delay"] == 0.0
     m = result.metrics
     assert m["stable"] is True
     assert m["energy_generated_J"] < 0.01
@@ -28,7 +29,7 @@ def test_no_delay_is_stable_and_presses_as_asked():
 
 
 @pytest.mark.parametrize("delay", [0.2, 0.5])
-def test_delay_generates_energy_and_oscillates(delay):
+def test_delay_generates_energy_and_oscillates(delay, default_run):
     result = run(f"delay={delay}")
     m = result.metrics
     assert m["stable"] is False
@@ -36,7 +37,7 @@ def test_delay_generates_energy_and_oscillates(delay):
     assert m["mean_latency_forward_s"] == pytest.approx(delay / 2)
     # the oscillation: the operator's hand is pushed back and forth far more than at 0 s
     x = result.series["operator_position"][:, 0]
-    calm = run("delay=0").series["operator_position"][:, 0]
+    calm = default_run("direct", 0).series["operator_position"][:, 0]  # no delay
     assert np.std(np.diff(x)) > 3 * np.std(np.diff(calm))
 
 

@@ -18,6 +18,7 @@ from typing import Any
 
 import pytest
 
+from conftest import DefaultRun
 from lagless.results import jsonable
 from lagless.scenarios import NONDETERMINISTIC_METRICS, get_scenario, scenarios
 
@@ -32,7 +33,11 @@ def _path(name: str) -> Path:
 def current_metrics(name: str, seed: int) -> dict[str, Any]:
     """The scenario's metrics at its defaults and ``seed``, as JSON gives them back."""
     scenario = get_scenario(name)
-    metrics = scenario.run(scenario.default_config(), seed=seed).metrics
+    return recordable(scenario.run(scenario.default_config(), seed=seed).metrics)
+
+
+def recordable(metrics: dict[str, Any]) -> dict[str, Any]:
+    """``metrics`` without the timing ones, as JSON gives them back."""
     kept = {key: value for key, value in metrics.items() if key not in NONDETERMINISTIC_METRICS}
     loaded: dict[str, Any] = json.loads(json.dumps(jsonable(kept)))
     return loaded
@@ -51,9 +56,9 @@ def _same(a: Any, b: Any) -> bool:
 
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("name", sorted(scenarios()))
-def test_metrics_are_the_recorded_ones(name: str, seed: int) -> None:
+def test_metrics_are_the_recorded_ones(name: str, seed: int, default_run: DefaultRun) -> None:
     recorded = json.loads(_path(name).read_text(encoding="utf-8"))[str(seed)]
-    now = current_metrics(name, seed)
+    now = recordable(default_run(name, seed).metrics)
     assert now.keys() == recorded.keys()
     differing = {key: (recorded[key], now[key]) for key in now if not _same(now[key], recorded[key])}
     assert not differing, f"{name} seed {seed}: (recorded, now) {differing}"

@@ -37,6 +37,9 @@ pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=1)
 
 TICK = 1e-3  # [s]
 DURATION = 8.0  # [s] of each run; a side is lost at about 2.5 s
+# [s] of a run whose lost side is killed: the survivor's reaction (0.25 s) and the fade
+# (0.2 s), then over 2 s of it on its own; a frozen side needs the whole DURATION to return
+KILLED_DURATION = 5.0
 FREEZE = 2.0  # [s] a frozen side stays stopped
 START_TIMEOUT = 60.0  # [s] for the processes to start, run and write their outputs
 SAFETY = SafetyParams()
@@ -45,12 +48,17 @@ LINK_TIMEOUT = 0.25  # [s], the operator's side's (LinkLossParams.timeout)
 FADE = 0.2  # [s] (LinkLossParams.fade)
 # The simulated operator notices contact at 1 N rather than 0.5 N (as in tests/test_live.py):
 # a late command's jerk in free space is then not taken for the wall.
-COMMON = ["--duration", str(DURATION), "--seed", "0", "--set", "operator.contact_threshold=1.0"]
+COMMON = ["--seed", "0", "--set", "operator.contact_threshold=1.0"]
+
+
+def _duration(how: str) -> float:
+    """The run's duration [s] where the lost side is killed or frozen (``how``)."""
+    return KILLED_DURATION if how == "kill" else DURATION
 
 
 def _run_and_lose(tmp: Path, lost: str, how: str) -> tuple[Served, Served]:
     key = key_file(tmp / "psk.key", 5)
-    common = [*COMMON, "--key-file", str(key)]
+    common = [*COMMON, "--duration", str(_duration(how)), "--key-file", str(key)]
     remote, local = serve_pair(tmp, common, ["--out", str(tmp / "r")], ["--out", str(tmp / "l")])
     victim, survivor = (remote, local) if lost == "remote" else (local, remote)
     try:
@@ -145,7 +153,7 @@ def test_the_robot_holds_when_the_operators_side_is_lost(tmp_path: Path, how: st
     assert WATCHDOG - 2 * TICK <= reaction <= WATCHDOG + 2 * TICK
     assert drive[held:end_hold].max() <= SAFETY.watchdog.hold_force_limit + 1e-9
     assert drift < 0.003
-    assert m["ticks_run"] == round(DURATION / TICK) and m["watchdog_timeouts"] == 1
+    assert m["ticks_run"] == round(_duration(how) / TICK) and m["watchdog_timeouts"] == 1
     if how == "kill":
         assert holding[held:].all()
     else:
@@ -205,7 +213,7 @@ def test_a_third_peers_traffic_is_rejected_and_counted(tmp_path: Path) -> None:
     counts each kind; the operator's run is as stable as without them, and the robot side
     misses under 5 % of its ticks."""
     key = key_file(tmp_path / "psk.key", 6)
-    common = [*COMMON, "--key-file", str(key)]
+    common = [*COMMON, "--duration", str(DURATION), "--key-file", str(key)]
     robot, relay_port = f"tcp/127.0.0.1:{free_port()}", f"tcp/127.0.0.1:{free_port()}"
     remote = Served(tmp_path, "remote", ["--listen", robot, *common, "--out", str(tmp_path / "r")])
     relay = Relay(relay_port, robot)

@@ -8,15 +8,13 @@ from lagless.systems.planar.report import SOURCE_CODES
 
 
 @pytest.fixture(scope="module")
-def estimator_run():
-    scenario = get_scenario("willaert_estimator")
-    return scenario.run(scenario.default_config(), seed=0)
+def estimator_run(default_run):
+    return default_run("willaert_estimator", 0)
 
 
 @pytest.fixture(scope="module")
-def bilateral_run():
-    scenario = get_scenario("willaert_bilateral")
-    return scenario.run(scenario.default_config(), seed=0)
+def bilateral_run(default_run):
+    return default_run("willaert_bilateral", 0)
 
 
 def test_estimator_sources_behave_as_in_fig_3(estimator_run):

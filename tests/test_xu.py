@@ -12,9 +12,8 @@ from lagless.systems.pointcloud.report import stable_model_mask
 
 
 @pytest.fixture(scope="module")
-def run():
-    scenario = get_scenario("xu_exploration")
-    return scenario.run(scenario.default_config(), seed=0)
+def run(default_run):
+    return default_run("xu_exploration", 0)
 
 
 def test_the_exploration_stays_stable_and_bounded(run):

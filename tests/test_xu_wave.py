@@ -33,8 +33,8 @@ def run(*settings: str, seed: int = 0):
 
 
 @pytest.fixture(scope="module")
-def default_run():
-    return run()
+def defaults(default_run):
+    return default_run("xu_wave", 0)
 
 
 # --- the scenario -----------------------------------------------------------------------------
@@ -46,14 +46,14 @@ def _band(values: np.ndarray, width: int = 100) -> np.ndarray:
     return (values - smooth)[width:-width]
 
 
-def test_default_run_is_stable_with_bounded_force(default_run):
-    m = default_run.metrics
+def test_default_run_is_stable_with_bounded_force(defaults):
+    m = defaults.metrics
     assert m["stable"] is True
     assert m["energy_generated_J"] <= 1e-3  # passive: the operator's port never gave energy back
     assert m["operator_energy_J"] > 0.0
     assert m["max_contact_force_N"] < 2.0 * 4.0  # within twice the press force
     assert m["max_operator_force_N"] <= 12.0 + 1e-9  # the omega6 preset's peak force
-    s = default_run.series
+    s = defaults.series
     assert all(np.isfinite(v).all() for v in s.values())
     # no oscillation: what moves faster than ~10 Hz is small, and does not grow over the run
     fast = np.linalg.norm(_band(s["measured_force"]), axis=1)
@@ -66,15 +66,15 @@ def test_default_run_is_stable_with_bounded_force(default_run):
     assert handle.max() < 0.01  # [m/s]
 
 
-def test_deadband_cuts_the_packet_rate_and_the_slave_keeps_contact(default_run):
-    m = default_run.metrics
+def test_deadband_cuts_the_packet_rate_and_the_slave_keeps_contact(defaults):
+    m = defaults.metrics
     assert m["packet_rate_forward_hz"] < 1000.0
     assert m["packet_rate_backward_hz"] < 1000.0
     assert 0.0 < m["packet_rate_contact_hz"] < 1000.0
     assert m["contact_time_s"] > 5.0
     assert m["contact_fraction_pressing"] > 0.7
     # the rates are those of the link, and the per-second series adds up to them
-    s = default_run.series
+    s = defaults.series
     assert s["sent_forward"][-1] == pytest.approx(m["packet_rate_forward_hz"] * 16.0)
     assert np.mean(s["packet_rate_backward"]) == pytest.approx(m["packet_rate_backward_hz"])
     # it is the deadband: without it, every tick sends once a wave moves (after 0.5 s forward,
@@ -83,8 +83,8 @@ def test_deadband_cuts_the_packet_rate_and_the_slave_keeps_contact(default_run):
     assert every["packet_rate_forward_hz"] > 800.0 and every["packet_rate_backward_hz"] > 600.0
 
 
-def test_metrics_and_series(default_run):
-    m = default_run.metrics
+def test_metrics_and_series(defaults):
+    m = defaults.metrics
     for key in (
         *STANDARD_METRICS,
         "packet_rate_contact_hz",
@@ -96,10 +96,10 @@ def test_metrics_and_series(default_run):
     ):
         assert key in m, key
     assert m["mean_latency_forward_s"] == pytest.approx(0.5)
-    assert set(default_run.units) == set(default_run.series)
-    names = {n.split("[")[0] for f in default_run.figures for p in f.panels for n in p.series}
-    assert names <= set(default_run.series)
-    assert {f.name for f in default_run.figures} >= {"position", "force", "packet_rate"}
+    assert set(defaults.units) == set(defaults.series)
+    names = {n.split("[")[0] for f in defaults.figures for p in f.panels for n in p.series}
+    assert names <= set(defaults.series)
+    assert {f.name for f in defaults.figures} >= {"position", "force", "packet_rate"}
 
 
 def test_same_seed_same_run():
