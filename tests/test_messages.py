@@ -8,6 +8,7 @@ from lagless.errors import DecodeError, LaglessError
 from lagless.messages import (
     OVERHEAD,
     PROTOCOL_VERSION,
+    EnergyReport,
     Heartbeat,
     ModelUpdate,
     NewestOnly,
@@ -31,6 +32,7 @@ messages = st.one_of(
     st.builds(OperatorCommand, vec3, vec3, vec3, st.booleans()),
     st.builds(RobotState, vec3, vec3, vec3),
     st.builds(TaskCommand, vec3, vec3, st.booleans()),
+    st.builds(EnergyReport, st.floats(0.0, 1e300)),
     st.builds(
         ModelUpdate,
         st.text(max_size=40),
@@ -180,6 +182,7 @@ def _one_of_each() -> list[object]:
         WaveForward((0.5, 0.0, 0.0)),
         WaveBackward((0.0, -0.5, 0.0)),
         PodPose(1.5, 0.2, -0.1, 0.3),
+        EnergyReport(0.25),
         Welcome(bytes(range(16)), bytes(16)),
         Refusal(RefusalReason.SCENARIO, bytes(16), "other scenario"),
         Ping(3, 1.0, True),
@@ -191,7 +194,7 @@ def _one_of_each() -> list[object]:
 
 def test_every_message_type_is_in_the_table_under_its_own_id() -> None:
     types = message_types()
-    assert sorted(types) == [1, 2, 3, 4, 10, 11, 12, 20, 21, 22, 23, 24, 25, 30]
+    assert sorted(types) == [1, 2, 3, 4, 10, 11, 12, 13, 20, 21, 22, 23, 24, 25, 30]
     assert all(cls.TYPE_ID == type_id for type_id, cls in types.items())
     sampled = {type(m).TYPE_ID for m in _one_of_each()}
     assert set(types) - sampled == {20}  # Hello is built by the handshake (test_handshake)
@@ -215,3 +218,14 @@ def test_a_process_that_imports_only_the_messages_decodes_every_type() -> None:
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines() == [repr(m) for m in _one_of_each()]
+
+
+@pytest.mark.parametrize("energy", [-1e-9, float("nan"), float("inf")])
+def test_an_energy_report_must_be_a_finite_energy_of_at_least_zero(energy: float) -> None:
+    data = encode(EnergyReport(0.0), 1, 0.0)
+    body = data[: -4 - 8] + struct.pack("<d", energy)
+    import zlib
+
+    forged = body + struct.pack("<I", zlib.crc32(body))
+    with pytest.raises(DecodeError, match="EnergyReport"):
+        decode(forged)

@@ -11,11 +11,7 @@ from hypothesis.extra.numpy import arrays
 
 from lagless.codecs.deadband import DeadbandCoder, deadband_exceeded
 from lagless.config import apply_overrides, describe
-from lagless.errors import ConfigError, DecodeError
-from lagless.messages import WaveBackward, WaveForward, decode, encode, message_types
-from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, get_scenario
-from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
-from lagless.systems.pointcloud.wave_variables import (
+from lagless.couplings.wave import (
     WaveFilter,
     master_port,
     slave_pd_port,
@@ -24,6 +20,10 @@ from lagless.systems.pointcloud.wave_variables import (
     wave_encode,
     wave_power,
 )
+from lagless.errors import ConfigError, DecodeError
+from lagless.messages import WaveBackward, WaveForward, decode, encode, message_types
+from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, get_scenario
+from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
 
 SCENARIO = get_scenario("xu_wave")
 

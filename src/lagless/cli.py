@@ -110,7 +110,9 @@ def _build_parser() -> _Parser:
     rep = sub.add_parser("report", help="draw a sweep's figures and print its summary")
     rep.add_argument("folder", type=Path, metavar="DIR", help="a sweep's --out folder")
 
-    d = sub.add_parser("demo", help="run direct at 0 s and 0.5 s delay and compare them")
+    d = sub.add_parser(
+        "demo", help="every coupling of direct on the same wall at 0.5 s and 1 s delay, side by side"
+    )
     d.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder (default runs/demo)")
 
     b = sub.add_parser("bench", help="real-time factor and per-component cost")
@@ -341,38 +343,37 @@ def _cmd_report(console: Console, folder: Path) -> None:
 
 
 def _cmd_demo(console: Console, out: Path) -> None:
-    from lagless.report import plot_comparison
-    from lagless.results import Panel
+    from lagless.progress import task_counter
+    from lagless.results import MetricValue
+    from lagless.systems.direct.headline import (
+        DELAYS,
+        headline_line,
+        headline_runs,
+        plot_headline,
+        write_headline_table,
+    )
+    from lagless.systems.direct.scenario import COUPLINGS
 
     check_writable(out)
-    scenario = get_scenario("direct")
-    results = []
-    for delay in (0.0, 0.5):
-        config = apply_overrides(scenario.default_config(), [f"delay={delay}"])
-        with progress_bar(f"direct, delay {delay} s") as update:
-            result = scenario.run(config, seed=0, on_progress=update)
-        folder = out / f"direct_delay_{delay:g}s"
-        result.save(folder)
-        results.append(result)
-        m = result.metrics
-        console.print(
-            f"direct at {delay:g} s round-trip delay: stable={m['stable']}, "
-            f"energy generated {m['energy_generated_J']:.3g} J, "
-            f"max operator force {m['max_operator_force_N']:.3g} N -> {folder}",
-            highlight=False,
-        )
-    figure = plot_comparison(
-        results,
-        ["0 s delay", "0.5 s delay"],
-        [
-            Panel(("operator_position[0]", "robot_position[0]"), "x, into the wall [m]"),
-            Panel(("display_force[0]",), "displayed force x [N]"),
-            Panel(("operator_energy",), "energy in [J]"),
-        ],
-        out / "direct_comparison.png",
-        "Direct teleoperation: no delay against 0.5 s round-trip delay",
+    console.print(
+        f"direct's wall, every coupling at {' s and '.join(f'{d:g}' for d in DELAYS)} s round trip "
+        "(seed 0, 8 s each):",
+        highlight=False,
     )
-    console.print(f"figures: {figure} and the PNGs in each run folder", highlight=False)
+    results = []
+    cells: dict[str, dict[float, dict[str, MetricValue]]] = {}
+    with task_counter("demo runs", len(COUPLINGS) * len(DELAYS)) as update:
+        for coupling, delay, result in headline_runs():
+            result.save(out / f"{coupling}_delay_{delay:g}s")
+            results.append((coupling, delay, result))
+            update(len(results))
+            cells.setdefault(coupling, {})[delay] = result.metrics
+            if len(cells[coupling]) == len(DELAYS):
+                console.print(headline_line(coupling, cells[coupling]), highlight=False)
+    rows = [(coupling, delay, result.metrics) for coupling, delay, result in results]
+    table = write_headline_table(rows, out / "headline.csv")
+    figure = plot_headline(results, out / "headline.png")
+    console.print(f"figure: {figure}; table: {table}; each run's folder is in {out}", highlight=False)
 
 
 def _cmd_bench_live(console: Console, seconds: float, as_json: bool) -> None:

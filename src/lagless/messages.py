@@ -19,7 +19,7 @@ CRC before it parses the payload, and refuses non-finite numbers. Anything wrong
 Every message type is in one table (:data:`_TABLE`, listed by :func:`message_types`): the
 teleoperation messages (:class:`OperatorCommand`, :class:`RobotState`, :class:`TaskCommand`,
 :class:`ModelUpdate`), the systems' own (:class:`WaveForward`, :class:`WaveBackward`,
-:class:`PodPose`), the live session's (:class:`StartSync`, :class:`Heartbeat`) and the
+:class:`EnergyReport`, :class:`PodPose`), the live session's (:class:`StartSync`, :class:`Heartbeat`) and the
 handshake's, whose wire formats live in :mod:`lagless.link.handshake_messages`. Any process
 decodes any of them, whatever it imported. :class:`NewestOnly` keeps the newest messages of
 some kinds, as every side does with what it receives.
@@ -46,6 +46,7 @@ __all__ = [
     "MAX_PAYLOAD",
     "OVERHEAD",
     "PROTOCOL_VERSION",
+    "EnergyReport",
     "Heartbeat",
     "Message",
     "ModelUpdate",
@@ -299,6 +300,34 @@ class WaveBackward:
         return cls(_wave_from_payload("WaveBackward", payload))
 
 
+# --- the two-port passivity controller's energy exchange (either direction) -------------------
+
+_ENERGY = struct.Struct("<d")
+
+
+@dataclass(slots=True)
+class EnergyReport:
+    """The energy that has flowed into the channel at the sender's port so far [J] (≥ 0): the
+    two-port time-domain passivity controller's budget for the other side
+    (:mod:`lagless.couplings.tdpa2`)."""
+
+    TYPE_ID: ClassVar[int] = 13
+
+    energy: float
+
+    def payload(self) -> bytes:
+        return _ENERGY.pack(self.energy)
+
+    @classmethod
+    def from_payload(cls, payload: bytes) -> EnergyReport:
+        if len(payload) != _ENERGY.size:
+            raise DecodeError(f"EnergyReport payload is {len(payload)} bytes, expected {_ENERGY.size}")
+        (energy,) = _ENERGY.unpack(payload)
+        if not (math.isfinite(energy) and energy >= 0.0):
+            raise DecodeError(f"EnergyReport energy must be a finite number of joules >= 0, got {energy!r}")
+        return cls(energy)
+
+
 # --- the space system: the tracked pod's pose, remote -> local ----------------------------------
 
 _POSE = struct.Struct("<4d")
@@ -431,6 +460,7 @@ _TABLE: dict[int, tuple[str, str]] = {
     10: (__name__, "WaveForward"),
     11: (__name__, "WaveBackward"),
     12: (__name__, "PodPose"),
+    13: (__name__, "EnergyReport"),
     20: (_HANDSHAKE, "Hello"),
     21: (_HANDSHAKE, "Welcome"),
     22: (_HANDSHAKE, "Refusal"),

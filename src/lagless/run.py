@@ -47,6 +47,7 @@ __all__ = [
     "Plan",
     "RemoteHalf",
     "Series",
+    "SideControl",
     "SitesRun",
     "Streams",
     "record_site",
@@ -291,6 +292,15 @@ def symmetric_channels(config: _Impaired) -> tuple[ChannelConfig, ChannelConfig]
 MetricsFn = Callable[[Any, Series], dict[str, MetricValue]]
 
 
+class SideControl(NamedTuple):
+    """How a remote side is driven, for the live safety layer: ``own`` whether it keeps a
+    control step of its own (see :attr:`Plan.own_control`), ``drive_messages`` the message
+    types that drive it without a position (see :attr:`Plan.drive_messages`)."""
+
+    own: bool
+    drive_messages: tuple[type[Message], ...] = ()
+
+
 @dataclass(frozen=True)
 class Plan:
     """A scenario's plan: how to build and run its two halves, and read the result.
@@ -318,6 +328,9 @@ class Plan:
     drive_messages: message types that drive a side of its own control without a position
         (a wave variable): the live safety layer takes each as a command to stay where the
         robot is, and passes it on to the side
+    control: config → the remote side's :class:`SideControl`, for a plan whose sides depend
+        on the config (a coupling); None: ``own_control`` and ``drive_messages`` for every
+        config
     """
 
     name: str
@@ -336,6 +349,13 @@ class Plan:
     extra_metrics: Callable[[Any, int], dict[str, MetricValue]] | None = None
     duration: Callable[[Any], float] = lambda config: float(config.duration)
     drive_messages: tuple[type[Message], ...] = ()
+    control: Callable[[Any], SideControl] | None = None
+
+    def side_control(self, config: Any) -> SideControl:
+        """How the live safety layer guards the remote side of a run with ``config``."""
+        if self.control is not None:
+            return self.control(config)
+        return SideControl(self.own_control, self.drive_messages)
 
 
 def run_plan(

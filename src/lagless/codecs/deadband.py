@@ -10,7 +10,7 @@ sent by more than a Weber fraction k of that sample's magnitude::
 and the receiver holds the last value it received (zero-order hold) until the next one.
 Vittorias, Kammerl, Hirche and Steinbach ("Perceptual coding of haptic data in time-delayed
 teleoperation", World Haptics 2009) apply it to the locally computed wave variables of a
-wave-variable teleoperator, in both directions (see :mod:`lagless.systems.pointcloud.wave_variables`).
+wave-variable teleoperator, in both directions (see :mod:`lagless.couplings.wave`).
 
 Our addition: an optional absolute ``floor`` [same unit as x]: a change smaller than it is
 never sent (Weber's law fails near zero, where any change is a large fraction of the

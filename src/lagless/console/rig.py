@@ -96,7 +96,7 @@ class ConsoleRig:
         self.reports = ReportTap(self.link.local)
         self.remote: RemoteHalf = self.plan.build_remote(config, self.link.remote, streams.remote, False)
         self.local: LocalHalf = self.plan.build_local(config, self.reports, streams.local, False)
-        self.safe = guard(self.plan, self.remote, SafetyParams() if safety is None else safety)
+        self.safe = guard(self.plan, config, self.remote, SafetyParams() if safety is None else safety)
         self.inputs = InputLog()
         self.person = seat_person(self.local, device, clock, self.inputs)
         self.reach = self.person.mapping.params.limits  # the device's workspace

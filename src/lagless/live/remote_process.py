@@ -39,13 +39,14 @@ from lagless.safety import CommandedSide, SafeCommandedSide, SafeRemoteSide, Saf
 __all__ = ["RemoteLoop", "guard", "safety_metrics", "serve_remote"]
 
 
-def guard(entry: Plan, half: RemoteHalf, safety: SafetyParams) -> SafeRemoteSide:
+def guard(entry: Plan, config: object, half: RemoteHalf, safety: SafetyParams) -> SafeRemoteSide:
     """``half``'s remote side behind the safety layer: its own control step kept
-    (:class:`~lagless.safety.SafeCommandedSide`) where the plan says it has one, else
-    replaced (:class:`~lagless.safety.SafeRemoteSide`)."""
-    if entry.own_control:
+    (:class:`~lagless.safety.SafeCommandedSide`) where the plan says it has one with
+    ``config``, else replaced (:class:`~lagless.safety.SafeRemoteSide`)."""
+    control = entry.side_control(config)
+    if control.own:
         side = cast(CommandedSide, half.remote)
-        return SafeCommandedSide(side, safety, drive_messages=entry.drive_messages)
+        return SafeCommandedSide(side, safety, drive_messages=control.drive_messages)
     return SafeRemoteSide(half.remote, safety)
 
 
@@ -96,7 +97,7 @@ class RemoteLoop:
         self.config = config
         self.endpoint = endpoint
         self.half: RemoteHalf = entry.build_remote(config, endpoint, rngs, off_loop)
-        self.safe = guard(entry, self.half, safety)
+        self.safe = guard(entry, config, self.half, safety)
         self.layout = {**self.half.layout, "safety_state": 1, "drive_force": 3, "last_heard": 1}
         self.units = {"safety_state": "-", "drive_force": "N", "last_heard": "s"}  # of the series added here
         self.heartbeats = 0

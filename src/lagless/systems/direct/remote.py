@@ -18,7 +18,7 @@ import numpy as np
 from lagless.clock import Rate
 from lagless.control import CartesianController
 from lagless.link import Endpoint
-from lagless.messages import NewestOnly, OperatorCommand, RobotState
+from lagless.messages import NewestOnly, OperatorCommand, Packet, RobotState
 from lagless.safety.side import Actuated
 from lagless.sensors import Encoders, ForceSensor
 from lagless.world import World
@@ -73,25 +73,38 @@ class RemoteSide:
     def control(self, tick: int, t: float) -> None:
         """Before the physics step at ``t`` [s]: take commands, set actuator forces."""
         for packet in self.endpoint.receive(t):
-            msg = self._commands.take(packet)
-            if msg is not None:
-                s = self.position_scale
-                (hx, hy, hz), (px, py, pz), (vx, vy, vz) = self._home_xyz, msg.position, msg.velocity
-                self.target_position = (hx + s * px, hy + s * py, hz + s * pz)
-                self.target_velocity = (s * vx, s * vy, s * vz)
-        force = self.controller.force(
-            self.target_position, self.target_velocity, self.position, self.velocity
-        )
+            self.on_packet(packet)
+        self.drive(self.target_position, self.target_velocity)
+
+    def on_packet(self, packet: Packet) -> None:
+        """Take one packet: the newest operator command sets the targets."""
+        msg = self._commands.take(packet)
+        if msg is not None:
+            s = self.position_scale
+            (hx, hy, hz), (px, py, pz), (vx, vy, vz) = self._home_xyz, msg.position, msg.velocity
+            self.target_position = (hx + s * px, hy + s * py, hz + s * pz)
+            self.target_velocity = (s * vx, s * vy, s * vz)
+
+    def drive(self, position: tuple[float, ...], velocity: tuple[float, ...]) -> None:
+        """Drive the robot towards ``position`` [m] (world frame) at ``velocity`` [m/s]."""
+        force = self.controller.force(position, velocity, self.position, self.velocity)
         self.drives.apply_actuator_forces(force)
+
+    def state(self) -> RobotState:
+        """The robot's state as last sensed, relative to home."""
+        return RobotState(
+            tuple((self.position - self.home).tolist()),  # type: ignore[arg-type]
+            tuple(self.velocity.tolist()),  # type: ignore[arg-type]
+            tuple(self.measured_force.tolist()),  # type: ignore[arg-type]
+        )
+
+    def read_sensors(self) -> None:
+        """Read the encoders and the force sensor."""
+        self.position, self.velocity = self.encoders.read()
+        self.measured_force = self.force_sensor.read()
 
     def sense(self, tick: int, t: float) -> None:
         """After the physics step: read the sensors and, at the state rate, send them."""
-        self.position, self.velocity = self.encoders.read()
-        self.measured_force = self.force_sensor.read()
+        self.read_sensors()
         if tick % self.state_rate.period == 0:
-            state = RobotState(
-                tuple((self.position - self.home).tolist()),  # type: ignore[arg-type]
-                tuple(self.velocity.tolist()),  # type: ignore[arg-type]
-                tuple(self.measured_force.tolist()),  # type: ignore[arg-type]
-            )
-            self.endpoint.send(state, t + self.world.timestep)
+            self.endpoint.send(self.state(), t + self.world.timestep)

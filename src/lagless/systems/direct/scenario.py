@@ -25,14 +25,15 @@ import numpy as np
 from lagless.clock import TICK, Rate, Scheduler, StepFn
 from lagless.config import as_dict, check, group, param
 from lagless.control import CartesianController, CartesianGains
-from lagless.couplings.tdpa import PassiveFeedback, TdpaParams
+from lagless.couplings.tdpa import TdpaParams
+from lagless.couplings.tdpa2 import TwoPortParams
 from lagless.link import Capabilities, Endpoint
-from lagless.local import DirectFeedback, Feedback, LocalSide
 from lagless.metrics import operator_port_metrics, rms
 from lagless.operators import (
     DEVICE_PRESETS,
     HapticDevice,
     OperatorParams,
+    Phase,
     SimulatedOperator,
     WallTask,
     device_preset,
@@ -42,7 +43,15 @@ from lagless.run import HalfDefaults, Plan, Streams, run_plan, schedule_robot_si
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
-from lagless.systems.direct.remote import RemoteSide
+from lagless.systems.direct.coupled_sides import DeadbandParams, DeadbandRemoteSide, DirectWaveParams
+from lagless.systems.direct.couplings import (
+    RobotSide,
+    commanded_position,
+    local_side,
+    robot_side,
+    side_control,
+)
+from lagless.systems.direct.wall_model import WallModelParams
 from lagless.systems.direct.world import JOINT_RANGE, WallParams, build_wall_world
 from lagless.world import World
 
@@ -61,8 +70,10 @@ __all__ = [
 ]
 
 
-COUPLINGS = ("direct", "tdpa1")
-"""The bilateral couplings ``direct`` runs with (``--set coupling=NAME``)."""
+COUPLINGS = ("direct", "wave", "tdpa1", "tdpa2", "deadband", "mmt")
+"""The bilateral couplings ``direct`` runs with (``--set coupling=NAME``): direct
+position-force, wave variables, the one-port and the two-port passivity controllers, the
+perceptual deadband, model mediation (see :mod:`lagless.systems.direct.couplings`)."""
 
 
 @dataclass(frozen=True)
@@ -104,13 +115,17 @@ class DirectConfig:
     coupling: str = param(
         "direct",
         "-",
-        "bilateral coupling: direct position-force, or tdpa1 (the one-port passivity controller at "
-        "the operator's port)",
+        "bilateral coupling: direct position-force, wave variables, the one-port (tdpa1) or two-port "
+        "(tdpa2) passivity controller, the perceptual deadband, or model mediation (mmt)",
         choices=COUPLINGS,
     )
     operator: OperatorParams = group(OperatorParams)
     task: WallTask = group(WallTask)
+    wave: DirectWaveParams = group(DirectWaveParams)
     tdpa: TdpaParams = group(TdpaParams)
+    tdpa2: TwoPortParams = group(TwoPortParams)
+    deadband: DeadbandParams = group(DeadbandParams)
+    mmt: WallModelParams = group(WallModelParams)
 
     def __post_init__(self) -> None:
         check(self)
@@ -143,8 +158,10 @@ class DirectRemoteHalf(HalfDefaults):
     The force sensor is tared at construction, with the robot at rest at home.
     """
 
-    layout: ClassVar[dict[str, int]] = {"robot_position": 3, "measured_force": 3, "contact_force": 3}
-    """The recorded series and their widths; ``robot_position`` is relative to home."""
+    layout: dict[str, int]
+    """The recorded series and their widths: ``robot_position`` and ``robot_command`` (where
+    the robot site drives the tool) relative to home; with ``coupling=deadband`` also
+    ``sent_force``, the force the operator's side holds."""
 
     def __init__(self, config: DirectConfig, endpoint: Endpoint, sensor_rng: np.random.Generator) -> None:
         wall = WallParams(
@@ -162,33 +179,40 @@ class DirectRemoteHalf(HalfDefaults):
             mass=wall.tool_mass,
             force_limit=config.robot_force_limit,
         )
-        self.remote = RemoteSide(
+        self.remote: RobotSide = robot_side(
+            config,
             world,
             endpoint,
             CartesianController(gains),
             ForceSensor(world.tool_force_raw, config.force_noise, sensor_rng),
             Encoders(world, config.encoder_resolution),
-            Rate.from_hz(config.state_rate),
-            world.home,
         )
         self.remote.calibrate()
+        self.layout = {"robot_position": 3, "robot_command": 3, "measured_force": 3, "contact_force": 3}
+        if isinstance(self.remote, DeadbandRemoteSide):
+            self.layout["sent_force"] = 3
 
     def schedule(self, scheduler: Scheduler, control: StepFn | None = None) -> None:
         """The robot site's components (:func:`~lagless.run.schedule_robot_site`)."""
         schedule_robot_site(scheduler, self.remote, self.world, control)
 
     def row(self) -> list[float]:
-        """This tick's values of :attr:`layout` (the robot's position in the world frame)."""
-        world = self.world
-        return [
+        """This tick's values of :attr:`layout` (positions in the world frame)."""
+        world, remote = self.world, self.remote
+        row = [
             *world.tool_position().tolist(),
-            *self.remote.measured_force.tolist(),
+            *commanded_position(remote).tolist(),
+            *remote.measured_force.tolist(),
             *world.contact_force().tolist(),
         ]
+        if isinstance(remote, DeadbandRemoteSide):
+            row += remote.sent_force.tolist()
+        return row
 
     def finish(self, series: dict[str, np.ndarray]) -> None:
-        """Make the recorded ``robot_position`` relative to home, in place."""
+        """Make the recorded positions relative to home, in place."""
         series["robot_position"] -= self.world.home
+        series["robot_command"] -= self.world.home
 
 
 class DirectLocalHalf(HalfDefaults):
@@ -212,11 +236,7 @@ class DirectLocalHalf(HalfDefaults):
     def __init__(self, config: DirectConfig, endpoint: Endpoint) -> None:
         self.device = HapticDevice(device_preset(config.device))
         self.operator = SimulatedOperator(config.operator, config.task, TICK)
-        feedback: Feedback = DirectFeedback(config.force_scale)
-        if config.coupling == "tdpa1":  # the passivity controller on the displayed force
-            moving = self.device.params.mass + config.operator.hand_mass
-            feedback = PassiveFeedback(feedback, TICK, config.tdpa, self.device.params.max_force, moving)
-        self.local = LocalSide(self.device, endpoint, feedback, Rate.from_hz(config.command_rate))
+        self.local = local_side(config, self.device, endpoint, config.operator.hand_mass)
         self.hands = OperatorLoop(self.operator, self.local, config.operator.hand_mass)
 
     def schedule(self, scheduler: Scheduler) -> None:
@@ -237,27 +257,72 @@ class DirectLocalHalf(HalfDefaults):
 
 
 def operator_metrics(config: DirectConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
-    """:func:`lagless.metrics.operator_port_metrics` with the config's energy tolerance."""
-    return {**operator_port_metrics(series, config.energy_tolerance)}
+    """:func:`lagless.metrics.operator_port_metrics` with the config's energy tolerance, and
+    the stiffness the operator felt (:func:`felt_stiffness`)."""
+    return {
+        **operator_port_metrics(series, config.energy_tolerance),
+        "felt_stiffness_N_per_m": felt_stiffness(series, np.asarray(config.task.normal)),
+    }
 
 
-def robot_metrics(series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
-    """The contact between the robot's tool and the wall (a contact is above 0.1 N)."""
+def felt_stiffness(series: dict[str, np.ndarray], normal: np.ndarray) -> float | None:
+    """The wall's stiffness as the operator felt it [N/m]: the mean normal force felt while
+    pressing (phase press) over how far the handle then was, on average, beyond where the
+    felt force last rose through 0.2 N before the press began (the contact it pressed on),
+    along ``normal`` (into the wall). A secant stiffness: a soft coupling lets the handle
+    sink further for the same force. None without a felt contact, or with less than 0.1 mm
+    between the two depths."""
+    felt = -(series["display_force"] @ normal)
+    depth = series["operator_position"] @ normal
+    pressing = series["phase"] == Phase.PRESS
+    if not pressing.any():
+        return None
+    rises = np.flatnonzero((felt[1:] > 0.2) & (felt[:-1] <= 0.2)) + 1
+    rises = rises[rises <= np.argmax(pressing)]  # the contact the press began on
+    if rises.size == 0:
+        return None
+    sunk = float(depth[pressing].mean() - depth[rises[-1]])
+    return float(felt[pressing].mean()) / sunk if sunk >= 1e-4 else None
+
+
+def deadband_metrics(config: DirectConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """With ``coupling=deadband``: the share of ticks at which the force the operator's side
+    holds is within the Weber deadband of the force the robot measures,
+    ``|f − f_sent| ≤ max(k |f_sent|, floor)``, at the robot's side (the hold's error before
+    the delay)."""
+    if "sent_force" not in series:
+        return {}
+    band = config.deadband
+    held = series["sent_force"]
+    error = np.linalg.norm(series["measured_force"] - held, axis=1)
+    bound = np.maximum(band.weber * np.linalg.norm(held, axis=1), band.force_floor)
+    return {"force_within_deadband_share": float(np.mean(error <= bound * (1 + 1e-9)))}
+
+
+def robot_metrics(config: DirectConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
+    """The contact between the robot's tool and the wall (a contact is above 0.1 N), and the
+    deadband's (:func:`deadband_metrics`)."""
     contact = np.linalg.norm(series["contact_force"], axis=1)
     in_contact = contact > 0.1
     return {
         "max_contact_force_N": float(np.max(contact, initial=0.0)),
         "mean_contact_force_N": float(contact[in_contact].mean()) if in_contact.any() else 0.0,
         "contact_time_s": float(np.count_nonzero(in_contact) * TICK),
+        **deadband_metrics(config, series),
     }
 
 
 def tracking_metrics(config: DirectConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
     """How well the robot followed the operator and the display the contact (both halves'
-    series, on one time base)."""
+    series, on one time base); ``position_drift_m`` is the distance between the robot's
+    command and the handle at the end of the run [m], when both have long been at rest (the
+    drift a passivity controller or a wave channel leaves)."""
     return {
         "position_error_rms_m": rms(series["robot_position"] - series["operator_position"]),
         "force_error_rms_N": rms(series["display_force"] - config.force_scale * series["contact_force"]),
+        "position_drift_m": float(
+            np.linalg.norm(series["robot_command"][-1] - series["operator_position"][-1])
+        ),
     }
 
 
@@ -268,6 +333,8 @@ _UNITS = {
     "hand_force": "N",
     "display_force": "N",
     "robot_position": "m",
+    "robot_command": "m",
+    "sent_force": "N",
     "measured_force": "N",
     "contact_force": "N",
     "phase": "-",
@@ -304,7 +371,7 @@ _TOPICS = {
         "operator_energy",
         "phase",
     ),
-    "/robot": ("robot_position", "measured_force", "contact_force"),
+    "/robot": ("robot_position", "robot_command", "measured_force", "contact_force", "sent_force"),
 }
 
 
@@ -332,10 +399,11 @@ def direct_plan() -> Plan:
         build_remote=lambda config, endpoint, rngs, live: DirectRemoteHalf(config, endpoint, *rngs),
         build_local=lambda config, endpoint, rngs, live: DirectLocalHalf(config, endpoint),
         capabilities=direct_capabilities,
-        remote_metrics=lambda config, series: robot_metrics(series),
+        remote_metrics=robot_metrics,
         local_metrics=operator_metrics,
         joint_metrics=tracking_metrics,
         result=direct_result,
+        control=side_control,
     )
 
 

@@ -5,8 +5,9 @@ Read in this order:
 
 - the scenarios: :mod:`.exploration` (``xu_exploration``), its plan (:mod:`.plan`), its two
   halves (:mod:`.sides`) and its metrics and figures (:mod:`.report`); the comparator
-  ``xu_wave`` (:mod:`.wave_comparator`, its halves :mod:`.wave_halves`, the sides
-  :mod:`.wave_sides`, :mod:`.wave_report`, with the wave variables of :mod:`.wave_variables`);
+  ``xu_wave`` (:mod:`.wave_comparator`, its halves :mod:`.wave_halves`, :mod:`.wave_report`;
+  its sides and wave variables are the shared couplings :mod:`lagless.couplings.wave_sides`
+  and :mod:`lagless.couplings.wave`);
 - the world: the book-and-plank scene (:mod:`.world`, ``scenes/book_and_plank.xml``) and the
   robot's ToF camera (:mod:`.tof`);
 - the remote side (:mod:`.remote`): the ToF geometry pipeline (:mod:`.geometry`: the

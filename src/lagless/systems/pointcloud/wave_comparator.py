@@ -11,7 +11,7 @@ The task is that of ``xu_exploration``: the simulated operator (:class:`ContourO
 follows :func:`~lagless.systems.pointcloud.plan.exploration_plan` on an Omega.6 mapped onto the
 book-and-plank scene by ``MAP_ORIGIN`` and ``POSITION_SCALE``: it presses on the book at A,
 slides over the book's edge onto the sloped plank, holds, and leaves at B. The sides are in
-:mod:`lagless.systems.pointcloud.wave_sides`, its two halves in
+:mod:`lagless.couplings.wave_sides`, its two halves in
 :mod:`lagless.systems.pointcloud.wave_halves`; the result (metrics, figures) in
 :mod:`lagless.systems.pointcloud.wave_report`.
 
@@ -43,6 +43,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from lagless.config import check, group, param
+from lagless.couplings.wave_sides import WAVE_FORCES
 from lagless.messages import WaveForward
 from lagless.operators import DEVICE_PRESETS, OperatorParams
 from lagless.results import RunResult
@@ -60,7 +61,6 @@ from lagless.systems.pointcloud.wave_report import (
     wave_remote_metrics,
     xu_wave_result,
 )
-from lagless.systems.pointcloud.wave_sides import WAVE_FORCES
 from lagless.systems.pointcloud.world import BookPlankParams
 
 __all__ = ["XuWave", "XuWaveConfig", "wave_plan"]

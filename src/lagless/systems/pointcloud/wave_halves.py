@@ -8,9 +8,9 @@ position, so each one counts there as a command to stay where the robot is
 (:class:`~lagless.safety.SafeCommandedSide`'s ``drive_messages``).
 
 * :class:`WaveRemoteHalf`: the book-and-plank world with the tool placed at ``MAP_ORIGIN``,
-  the robot's force sensor and encoders, and :class:`~lagless.systems.pointcloud.wave_sides.WaveRemoteSide`.
+  the robot's force sensor and encoders, and :class:`~lagless.couplings.wave_sides.WaveRemoteSide`.
 * :class:`WaveLocalHalf`: the contour-following operator (the ``xu_exploration`` plan), the
-  haptic device and :class:`~lagless.systems.pointcloud.wave_sides.WaveLocalSide`.
+  haptic device and :class:`~lagless.couplings.wave_sides.WaveLocalSide`.
 
 Each records its own series, the packets it sent so far and its deadband's hold energy
 included, so that the metrics come from the series alone
@@ -27,6 +27,8 @@ import numpy as np
 from lagless.clock import TICK, Scheduler, StepFn
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.control import CartesianController, CartesianGains
+from lagless.couplings.wave import WaveFilter
+from lagless.couplings.wave_sides import WaveLocalSide, WaveMaster, WaveRemoteSide
 from lagless.link import Capabilities, Endpoint
 from lagless.operators import ContourOperator, HapticDevice, device_preset
 from lagless.run import HalfDefaults, Streams, schedule_robot_site
@@ -34,8 +36,6 @@ from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
 from lagless.systems.pointcloud.plan import MAP_ORIGIN, POSITION_SCALE, exploration_plan
 from lagless.systems.pointcloud.sides import WORKSPACE
-from lagless.systems.pointcloud.wave_sides import WaveLocalSide, WaveMaster, WaveRemoteSide
-from lagless.systems.pointcloud.wave_variables import WaveFilter
 from lagless.systems.pointcloud.world import build_book_plank_world, place_tool
 
 if TYPE_CHECKING:

@@ -2,12 +2,12 @@
 
 The comparator of the point-cloud MMT paper's Table IV, "LCWV - Weber-inspired deadband"
 (its ref. [42], Vittorias et al., World Haptics 2009): direct bilateral teleoperation whose
-link carries wave variables (:mod:`lagless.systems.pointcloud.wave_variables`) instead of
+link carries wave variables (:mod:`lagless.couplings.wave`) instead of
 positions and forces, each direction deadband coded (:mod:`lagless.codecs.deadband`) on the wave variable
 computed locally, at the sender, every 1 ms tick; the receiver holds the last value it received.
 
 * :class:`WaveLocalSide` (master): every tick, takes the newest backward wave, low-pass
-  filters it (:class:`~lagless.systems.pointcloud.wave_variables.WaveFilter`) into v_m,
+  filters it (:class:`~lagless.couplings.wave.WaveFilter`) into v_m,
   computes from the device velocity the force to display and the forward wave u_m, and sends u_m when it
   leaves the deadband (:class:`WaveForward`).
 * :class:`WaveRemoteSide` (slave): every tick, takes the newest forward wave, filters it into
@@ -41,14 +41,7 @@ import numpy as np
 from lagless.clock import TICK, Rate
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.control import CartesianController
-from lagless.errors import ConfigError
-from lagless.link import Endpoint
-from lagless.local import LocalSide, released
-from lagless.messages import NewestOnly, Packet, WaveBackward, WaveForward
-from lagless.operators.device import HapticDevice
-from lagless.safety.side import Actuated
-from lagless.sensors import Encoders, ForceSensor
-from lagless.systems.pointcloud.wave_variables import (
+from lagless.couplings.wave import (
     Impedance,
     WaveFilter,
     check_impedance,
@@ -56,6 +49,13 @@ from lagless.systems.pointcloud.wave_variables import (
     slave_pd_port,
     slave_port,
 )
+from lagless.errors import ConfigError
+from lagless.link import Endpoint
+from lagless.local import LocalSide, released
+from lagless.messages import NewestOnly, Packet, WaveBackward, WaveForward
+from lagless.operators.device import HapticDevice
+from lagless.safety.side import Actuated
+from lagless.sensors import Encoders, ForceSensor
 from lagless.world import World
 
 __all__ = ["WAVE_FORCES", "WaveLocalSide", "WaveMaster", "WaveRemoteSide"]
@@ -153,7 +153,7 @@ class WaveRemoteSide:
     world: the simulated world (only its actuators are driven from here); endpoint: this
     side's end of the link; controller: the robot's Cartesian PD controller; force_sensor,
     encoders: the robot's sensors; impedance: wave impedance b [N·s/m]; matching: the damper
-    b_m in parallel at the slave port [N·s/m] (0 or b; see :mod:`lagless.systems.pointcloud.wave_variables`);
+    b_m in parallel at the slave port [N·s/m] (0 or b; see :mod:`lagless.couplings.wave`);
     coder: the deadband of the backward wave; wave_filter: the filter of the forward wave;
     wave_force: the force F_s of the slave port, ``"controller"`` (the PD force, Niemeyer &
     Slotine's choice: the slave side is then passive by construction) or ``"sensor"`` (minus
