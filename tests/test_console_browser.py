@@ -31,6 +31,7 @@ def _console(
     scenario: str = "direct",
     settings: tuple[str, ...] = ("delay=0.2",),
     autostart: bool = True,
+    seed: int = 0,
 ) -> tuple[threading.Thread, dict[str, Any], threading.Event]:
     """A console of ``scenario`` for ``duration`` [s] (0: the scenario's own) in a thread (its
     page in ``got`` once ready, its first run once done, and all its ``runs``), and the
@@ -55,6 +56,7 @@ def _console(
             out=out,
             runs=runs,
             autostart=autostart,
+            seed=seed,
         )
         got["run"] = got["runs"][0]
 
@@ -270,11 +272,16 @@ def _apply(h: np.ndarray, point: np.ndarray) -> np.ndarray:
     return out[:2] / out[2]
 
 
+SEED = 1
+"""The trial the pointer path replays: one the simulated operator catches (seed 0's, since
+trials draw from streams of their own, is a hit)."""
+
+
 @pytest.mark.flaky(reruns=1)  # a pointer through software rendering on a shared machine
 def test_a_scripted_pointer_path_through_the_page_catches_the_pod(tmp_path: Path) -> None:
     """``catching`` at 1 s round trip with full prediction, the pod pushed at 0.5 s: the
     mouse drags the handle's xy slider along the path the simulated operator's hand took in
-    the same trial (seed 0), read ahead by the browser device's smoothing (80 ms) and by the
+    the same trial (:data:`SEED`), read ahead by the browser device's smoothing (80 ms) and by the
     pointer's own lag to the page, estimated as the drag goes. The handle's pixels are found
     on a screenshot and mapped to the device's plane by a homography from probe drags before
     the start; what the handle did against what was asked is taken up slowly into the aim,
@@ -288,11 +295,11 @@ def test_a_scripted_pointer_path_through_the_page_catches_the_pod(tmp_path: Path
 
     catching = get_scenario("catching")
     config = apply_overrides(catching.default_config(), ["delay=1", "mode=full", "trials=1"])
-    simulated = run_plan(catching.plan(), config, seed=0)
+    simulated = run_plan(catching.plan(), config, seed=SEED)
     assert simulated.metrics["outcome"] == "catch"
     path_t, path = simulated.time, simulated.series["device_position"][:, :2]
     thread, got, stop = _console(
-        0.0, tmp_path, scenario="catching", settings=("delay=1", "mode=full"), autostart=False
+        0.0, tmp_path, scenario="catching", settings=("delay=1", "mode=full"), autostart=False, seed=SEED
     )
     shown = got["page"]
     with sync_playwright() as p:

@@ -11,16 +11,26 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from lagless.clock import TICK
 from lagless.config import apply_overrides
 from lagless.couplings.tdpa2 import MasterPC, SlavePC, TwoPortParams
 from lagless.link import ChannelConfig
+from lagless.operators import device_preset
 from lagless.results import RunResult
 from lagless.run import run_plan
 from lagless.systems.direct.headline import headline_line, plot_headline, write_headline_table
 from lagless.systems.direct.scenario import COUPLINGS, DirectConfig, direct_plan
 from lagless.systems.direct.wall_model import WallEstimator, WallModelParams
 
-EPSILON = 1e-3  # [J]: the energy the operator's port may show generated and count as passive
+_OMEGA6 = device_preset("omega6")
+SAMPLE_LAG = TICK**2 * _OMEGA6.max_force**2 / _OMEGA6.mass
+"""The most energy one sample can hide from an observer that settles it with the velocity it
+led to [J]: the peak force acting over one tick while the velocity changes by
+``F ΔT / m`` (0.72 mJ on the Omega.6, 12 N on 0.2 kg)."""
+EPSILON = 3 * SAMPLE_LAG
+"""[J]: the energy the operator's port may show generated and count as passive: three samples'
+settlement lag (under jitter the force can step at the peak on consecutive samples; the
+published two-port measured up to 1.1 mJ)."""
 
 
 def _run(settings_: list[str], link: ChannelConfig | None = None, seed: int = 0) -> dict[str, object]:
@@ -62,7 +72,7 @@ def test_the_demo_headline_names_each_coupling_and_draws_them_all(half_a_second_
     assert figure.stat().st_size > 20_000  # a 1650 x 462 px figure with six lines in each panel
     table = write_headline_table([(c, d, r.metrics) for c, d, r in rows], tmp_path / "headline.csv")
     lines_out = table.read_text().splitlines()
-    assert lines_out[0].startswith("coupling,delay_s,stable,") and len(lines_out) == 1 + len(COUPLINGS)
+    assert lines_out[0].startswith("variant,delay_s,stable,") and len(lines_out) == 1 + len(COUPLINGS)
 
 
 def test_direct_and_the_deadband_go_unstable_at_half_a_second(at_half_a_second) -> None:
@@ -100,21 +110,22 @@ def test_the_deadband_cuts_the_packet_rate_and_holds_the_force_within_its_weber_
     assert banded["max_contact_force_N"] == pytest.approx(plain["max_contact_force_N"], rel=0.3)
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    coupling=st.sampled_from(["wave", "tdpa2"]),
+    coupling=st.sampled_from(["wave", "tdpa1", "tdpa2"]),
     delay=st.floats(0.0, 0.6),
     jitter=st.floats(0.0, 0.02),
     loss=st.floats(0.0, 0.3),
     outage=st.floats(0.5, 3.0),
 )
-def test_wave_and_tdpa2_stay_passive_for_any_link(coupling, delay, jitter, loss, outage) -> None:
+def test_wave_and_both_tdpa_stay_passive_for_any_link(coupling, delay, jitter, loss, outage) -> None:
     """Any one-way delay, jitter, loss and a 0.3 s outage: the operator's port never
-    gives out more than it took (within ε). The two-port runs with the published master
-    damper, which carries the guarantee; the default bounded one is checked below."""
+    gives out more than it took (within ε). The passivity controllers run with the published
+    dampers, which carry the guarantee; the default bounded ones are checked below and in
+    ``test_tdpa``."""
     link = ChannelConfig(delay=delay, jitter=jitter, loss=loss, outages=((outage, outage + 0.3),))
-    published = [] if coupling == "wave" else ["tdpa2.stable_damper=false"]
-    metrics = _run([f"coupling={coupling}", "duration=4", *published], link)
+    published = {"wave": [], "tdpa1": ["tdpa.stable_damper=false"], "tdpa2": ["tdpa2.stable_damper=false"]}
+    metrics = _run([f"coupling={coupling}", "duration=4", *published[coupling]], link)
     assert metrics["energy_generated_J"] <= EPSILON
 
 

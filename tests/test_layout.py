@@ -22,6 +22,7 @@ REGISTRIES = {
     "lagless.bench.suite",  # every system's bench entries
     "lagless.live.registry",  # the scenarios that can be served live
     "lagless.console.registry",  # the scenarios that have a console
+    "lagless.scenarios.demo",  # the headline lagless demo shows
 }
 
 

@@ -324,10 +324,12 @@ def test_space_mmt_runs_live_like_the_simulated_run(tmp_path: Path) -> None:
 LOOPBACK = {
     "willaert_estimator": (["duration=6"], "n_source_sequence"),
     "xu_wave": (["duration=3"], "max_operator_force_N"),
+    "xu_wave/tdpa2": (["duration=3", "coupling=tdpa2"], "max_operator_force_N"),
     "catching": (["duration=4"], "outcome"),
 }
 """The scenarios no two-process test above serves, each run live over loopback: its
-settings and a metric to compare with the simulated run."""
+settings and a metric to compare with the simulated run (``NAME/COUPLING``: the scenario
+with another coupling, whose sides keep a control step and energy reports of their own)."""
 
 
 @pytest.mark.usefixtures("zenoh_needed")
@@ -342,6 +344,7 @@ def test_every_other_scenario_runs_live(name: str) -> None:
     from lagless.scenarios import get_scenario
 
     settings, telling = LOOPBACK[name]
+    name = name.split("/")[0]
     config = apply_overrides(get_scenario(name).default_config(), settings)
     run = run_loopback(config, psk=bytes(range(32, 80)), scenario=name, seed=0)
     live = run.result.metrics

@@ -17,6 +17,7 @@ import pytest
 from lagless.cli import main
 from lagless.config import apply_overrides
 from lagless.errors import ConfigError
+from lagless.link import ChannelConfig, SimulatedLink
 from lagless.live.merge import load_side, merge_sides
 from lagless.live.registry import get_servable, servable
 from lagless.report import write_mcap
@@ -32,11 +33,19 @@ def simulated() -> RunResult:
     return scenario.run(apply_overrides(scenario.default_config(), ["duration=0.4"]), seed=3)
 
 
+def _remote_layout() -> dict[str, int]:
+    """The series the robot's half of ``direct`` records at its defaults (its layout depends
+    on the coupling, so it is an instance's)."""
+    link = SimulatedLink(ChannelConfig(), ChannelConfig(), np.random.default_rng(0))
+    return DirectRemoteHalf(DirectScenario().default_config(), link.remote, np.random.default_rng(1)).layout
+
+
 def write_half(result: RunResult, side: str, folder: Path, **live: object) -> Path:
-    names = (DirectLocalHalf if side == "local" else DirectRemoteHalf).layout
+    remote = _remote_layout()
+    names = DirectLocalHalf.layout if side == "local" else remote
     series = {name: result.series[name] for name in names if name in result.series}
     if side == "local":
-        series.update({k: v for k, v in result.series.items() if k not in DirectRemoteHalf.layout})
+        series.update({k: v for k, v in result.series.items() if k not in remote})
     metrics = {"sim_time_s": 0.4, f"{side}_only": 1.0, "lateness_p99_s": 0.001 if side == "local" else 0.002}
     half = direct_result(DirectScenario().default_config(), result.seed, result.time, series, metrics)
     half.config = {**result.config, "live": {"side": side, "session": "default", **live}}

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import re
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,9 +15,12 @@ from hypothesis import given, settings
 from hypothesis.extra import numpy as hnp
 from mcap.reader import make_reader
 
+from lagless.config import apply_overrides, describe
 from lagless.errors import ConfigError, DecodeError
-from lagless.report import plot_comparison, plot_figures, read_mcap, write_mcap
-from lagless.results import FigureSpec, Panel, RunResult
+from lagless.report import figures, plot_comparison, plot_figures, read_mcap, write_mcap
+from lagless.report.figures import figure_labels, line_labels, series_words
+from lagless.results import FigureSpec, Panel, RunResult, XYFigure, narrowed
+from lagless.scenarios import scenarios
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 N = 2001  # 0 .. 2 s at 1 ms
@@ -227,3 +232,117 @@ def test_any_float_series_round_trips(values: np.ndarray) -> None:
     expected = np.where(np.isfinite(values), values, np.nan).astype(object)
     expected[~np.isfinite(values)] = None
     assert [m["x"] for m in run] == expected.tolist()
+
+
+def _legends(monkeypatch: pytest.MonkeyPatch) -> list[list[list[str]]]:
+    """Each figure drawn from now on: the legend texts of each of its axes."""
+    drawn: list[list[list[str]]] = []
+    save = figures._save
+
+    def record(figure: Any, path: Path) -> None:
+        drawn.append(
+            [
+                [t.get_text() for t in ax.get_legend().get_texts()] if ax.get_legend() else []
+                for ax in figure.axes
+            ]
+        )
+        save(figure, path)
+
+    monkeypatch.setattr(figures, "_save", record)
+    return drawn
+
+
+def test_panel_labels_are_the_legend(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    result = make_result()
+    panel = Panel(("position", "force"), "position [m], force [N]", ("tool x", "tool y", "tool z", "push"))
+    result.figures = (FigureSpec("labelled", "Labelled", (panel,)),)
+    assert line_labels(result, panel) == ["tool x", "tool y", "tool z", "push"]
+    drawn = _legends(monkeypatch)
+    plot_figures(result, tmp_path)
+    assert drawn == [[["tool x", "tool y", "tool z", "push"]]]
+
+
+def test_labels_fall_back_to_words_from_the_keys() -> None:
+    result = make_result()
+    result.series["operator_position"] = result.series["position"]
+    result.series["planar_speed"] = result.series["position"][:, :2]
+    result.series["wide_thing"] = np.zeros((N, 4))
+    panel = Panel(("operator_position[0]", "planar_speed", "wide_thing[3]", "force"), "mixed [-]")
+    assert line_labels(result, panel) == [
+        "operator position, x",
+        "planar speed, x",
+        "planar speed, y",
+        "wide thing, column 3",
+        "force",
+    ]
+    assert series_words("operator_position", 2, 3) == "operator position, z"
+
+
+def test_comparison_legend_names_runs_and_lines(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    drawn = _legends(monkeypatch)
+    runs = [make_result(0.0), make_result(0.5)]
+    labelled = Panel(("position[0]", "position[1]"), "position [m]", ("tool x", "tool y"))
+    plot_comparison(
+        runs, ["0 s", "0.5 s"], [labelled, Panel(("force",), "force [N]")], tmp_path / "c.png", "D"
+    )
+    assert drawn == [[["0 s: tool x", "0 s: tool y", "0.5 s: tool x", "0.5 s: tool y"], ["0 s", "0.5 s"]]]
+
+
+def test_label_count_mismatch_raises_a_readable_config_error(tmp_path: Path) -> None:
+    result = make_result()
+    result.figures = (
+        FigureSpec("fine", "Fine", (Panel(("force",), "force [N]", ("push",)),)),
+        FigureSpec("miscounted", "Bad", (Panel(("position",), "position [m]", ("x", "y")),)),
+    )
+    with pytest.raises(ConfigError) as info:
+        plot_figures(result, tmp_path)
+    message = str(info.value)
+    assert "\n" not in message
+    assert re.search(r"figure 'miscounted'.*2 labels for its 3 lines", message), message
+    assert not list(tmp_path.iterdir())  # checked before anything is drawn
+    with pytest.raises(ConfigError, match="2 labels for its 3 lines"):
+        plot_comparison([result], ["run"], result.figures[1].panels, tmp_path / "c.png", "C")
+
+
+def test_narrowed_keeps_the_labels_of_the_lines_left() -> None:
+    panel = Panel(("a[0]", "b", "c"), "v [m]", ("a x", "b x", "b y", "c"))
+    xy = XYFigure("xy", "XY", (("a", "a[0]", "a[1]"), ("b", "b[0]", "b[1]")), "x [m]", "y [m]")
+    figure = FigureSpec("f", "F", (panel,))
+    two = np.zeros((3, 2))
+    _, (kept, kept_xy), _ = narrowed({"b": two, "c": np.zeros(3)}, {}, (figure, xy), {})
+    assert isinstance(kept, FigureSpec) and kept.panels[0] == Panel(("b", "c"), "v [m]", ("b x", "b y", "c"))
+    assert isinstance(kept_xy, XYFigure) and [c[0] for c in kept_xy.curves] == ["b"]
+    # one missing whole series: as wide as the labels left over
+    _, (kept,), _ = narrowed({"a": two, "c": np.zeros(3)}, {}, (figure,), {})
+    assert isinstance(kept, FigureSpec) and kept.panels[0].labels == ("a x", "c")
+    # two missing whole series: their widths cannot be told, so the keys name the lines
+    _, (kept,), _ = narrowed(
+        {"a": two}, {}, (FigureSpec("g", "G", (Panel(("a[0]", "b", "c"), "v", ("1", "2", "3")),)),), {}
+    )
+    assert isinstance(kept, FigureSpec) and kept.panels[0].labels == ()
+
+
+_RAW_KEY = re.compile(r"\w+\[\d+\]")
+_UNIT = re.compile(r"\[.+\]|1 = yes|\(code\)")
+"""An axis label's unit: in brackets, or a flag's or a code's words."""
+
+
+def _short(config: Any) -> Any:
+    """``config`` for a short run: half a second, one trial of one attempt where it has trials."""
+    names = {info.name for info in describe(config)}
+    settings = {"duration": "0.5", "trials": "1", "max_attempts": "1"}
+    return apply_overrides(config, [f"{k}={v}" for k, v in settings.items() if k in names])
+
+
+@pytest.mark.parametrize("name", sorted(scenarios()))
+def test_every_figure_names_its_lines_in_words(name: str) -> None:
+    scenario = scenarios()[name]
+    result = scenario.run(_short(scenario.default_config()), seed=0)
+    assert result.figures, name
+    for spec in result.figures:
+        labels = figure_labels(result, spec)
+        assert labels, spec.name
+        raw = [label for label in labels if "_" in label or _RAW_KEY.search(label)]
+        assert not raw, f"{name}/{spec.name}: {raw}"
+        axes = [spec.xlabel, spec.ylabel] if isinstance(spec, XYFigure) else [p.ylabel for p in spec.panels]
+        assert all("_" not in a and _UNIT.search(a) for a in axes), f"{name}/{spec.name}: {axes}"

@@ -18,6 +18,7 @@ from lagless.control import CartesianController, CartesianGains
 from lagless.errors import ConfigError, DecodeError
 from lagless.link import ChannelConfig, ChannelStats, SimulatedLink
 from lagless.messages import Heartbeat, OperatorCommand, Packet, decode, encode
+from lagless.remote import RemoteSide
 from lagless.safety import (
     CommandLimits,
     CommandWatchdog,
@@ -29,7 +30,6 @@ from lagless.safety import (
     WatchdogParams,
 )
 from lagless.sensors import Encoders, ForceSensor
-from lagless.systems.direct.remote import RemoteSide
 from lagless.systems.direct.world import build_wall_world
 
 ZERO = (0.0, 0.0, 0.0)

@@ -12,8 +12,8 @@ from lagless.link import ChannelConfig, SimulatedLink
 from lagless.local import DirectFeedback, LocalSide
 from lagless.messages import OperatorCommand, RobotState, encode
 from lagless.operators import HapticDevice, device_preset
+from lagless.remote import RemoteSide
 from lagless.sensors import Encoders, ForceSensor
-from lagless.systems.direct.remote import RemoteSide
 from lagless.systems.direct.world import build_wall_world
 
 ZERO = (0.0, 0.0, 0.0)

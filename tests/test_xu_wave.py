@@ -11,6 +11,7 @@ from hypothesis.extra.numpy import arrays
 
 from lagless.codecs.deadband import DeadbandCoder, deadband_exceeded
 from lagless.config import apply_overrides, describe
+from lagless.couplings.position_sides import POSITION_COUPLINGS, TwoPortRemoteSide
 from lagless.couplings.wave import (
     WaveFilter,
     master_port,
@@ -21,9 +22,12 @@ from lagless.couplings.wave import (
     wave_power,
 )
 from lagless.errors import ConfigError, DecodeError
-from lagless.messages import WaveBackward, WaveForward, decode, encode, message_types
+from lagless.link import ChannelConfig, SimulatedLink
+from lagless.messages import EnergyReport, Packet, WaveBackward, WaveForward, decode, encode, message_types
 from lagless.scenarios import NONDETERMINISTIC_METRICS, STANDARD_METRICS, get_scenario
-from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
+from lagless.systems.pointcloud.plan import POSITION_SCALE
+from lagless.systems.pointcloud.wave_comparator import BOOK_COUPLINGS, XuWaveConfig
+from lagless.systems.pointcloud.wave_halves import WaveRemoteHalf, position_params
 
 SCENARIO = get_scenario("xu_wave")
 
@@ -120,6 +124,62 @@ def test_parameters_are_declared_and_checked():
         XuWaveConfig(weber=1.5)
     with pytest.raises(ConfigError, match="controller, sensor"):
         XuWaveConfig(wave_force="both")
+
+
+# --- the other couplings on the same path -----------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def at_one_second():
+    """Each position-forward coupling on the book and plank at the default 1 s round trip."""
+    return {c: run(f"coupling={c}") for c in POSITION_COUPLINGS}
+
+
+def test_every_classic_coupling_is_a_choice_on_the_book_and_plank():
+    assert set(BOOK_COUPLINGS) == {"wave", "direct", "tdpa1", "tdpa2", "deadband"}
+    with pytest.raises(ConfigError, match="coupling"):
+        XuWaveConfig(coupling="mmt")  # model mediation on this path is xu_exploration
+
+
+def test_direct_and_the_deadband_go_unstable_and_the_passivity_controllers_do_not(at_one_second):
+    for coupling in ("direct", "deadband"):
+        metrics = at_one_second[coupling].metrics
+        assert metrics["stable"] is False and metrics["energy_generated_J"] > 1.0, coupling
+    assert at_one_second["tdpa2"].metrics["energy_generated_J"] <= 1e-3
+    assert at_one_second["tdpa1"].metrics["stable"] is True
+    for result in at_one_second.values():
+        assert np.isfinite(result.series["display_force"]).all()
+        assert np.abs(result.series["display_force"]).max() <= 12.0 + 1e-9  # the Omega.6's peak
+
+
+def test_the_deadband_coupling_sends_fewer_packets_than_direct(at_one_second):
+    plain, banded = at_one_second["direct"].metrics, at_one_second["deadband"].metrics
+    assert banded["packet_rate_forward_hz"] < 0.6 * plain["packet_rate_forward_hz"]
+    assert banded["packet_rate_backward_hz"] < 0.2 * plain["packet_rate_backward_hz"]
+
+
+def test_only_the_wave_coupling_records_waves(at_one_second, defaults):
+    assert {"wave_forward", "wave_backward", "hold_energy_forward"} <= set(defaults.series)
+    for coupling, result in at_one_second.items():
+        assert "wave_forward" not in result.series and "deadband_energy_forward_J" not in result.metrics
+        assert {"robot_command", "sent_forward", "sent_backward"} <= set(result.series), coupling
+
+
+def test_the_two_port_converts_energy_between_the_scaled_ports():
+    """The robot moves POSITION_SCALE times the handle: its port's joules are worth
+    force_scale / POSITION_SCALE at the operator's port, both ways."""
+    config = apply_overrides(SCENARIO.default_config(), ["coupling=tdpa2", "force_scale=1.5"])
+    assert position_params(config).energy_scale == pytest.approx(1.5 / POSITION_SCALE)
+    link = SimulatedLink(ChannelConfig(), ChannelConfig(), np.random.default_rng(0))
+    half = WaveRemoteHalf(config, link.remote, np.random.default_rng(1))
+    side = half.remote
+    assert isinstance(side, TwoPortRemoteSide)
+    side.on_packet(Packet(0, 0.0, EnergyReport(3.0), 0))
+    assert side.slave.supply == pytest.approx(3.0 / side.energy_scale)
+    side.slave.flow.into = 2.0
+    side.sense(0, 0.0)
+    reports = [p.message for p in link.local.receive(1.0) if isinstance(p.message, EnergyReport)]
+    assert reports and reports[-1].energy == pytest.approx(2.0 * side.energy_scale)
 
 
 # --- the messages ------------------------------------------------------------------------------

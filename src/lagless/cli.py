@@ -343,37 +343,10 @@ def _cmd_report(console: Console, folder: Path) -> None:
 
 
 def _cmd_demo(console: Console, out: Path) -> None:
-    from lagless.progress import task_counter
-    from lagless.results import MetricValue
-    from lagless.systems.direct.headline import (
-        DELAYS,
-        headline_line,
-        headline_runs,
-        plot_headline,
-        write_headline_table,
-    )
-    from lagless.systems.direct.scenario import COUPLINGS
+    from lagless.scenarios.demo import run_demo
 
     check_writable(out)
-    console.print(
-        f"direct's wall, every coupling at {' s and '.join(f'{d:g}' for d in DELAYS)} s round trip "
-        "(seed 0, 8 s each):",
-        highlight=False,
-    )
-    results = []
-    cells: dict[str, dict[float, dict[str, MetricValue]]] = {}
-    with task_counter("demo runs", len(COUPLINGS) * len(DELAYS)) as update:
-        for coupling, delay, result in headline_runs():
-            result.save(out / f"{coupling}_delay_{delay:g}s")
-            results.append((coupling, delay, result))
-            update(len(results))
-            cells.setdefault(coupling, {})[delay] = result.metrics
-            if len(cells[coupling]) == len(DELAYS):
-                console.print(headline_line(coupling, cells[coupling]), highlight=False)
-    rows = [(coupling, delay, result.metrics) for coupling, delay, result in results]
-    table = write_headline_table(rows, out / "headline.csv")
-    figure = plot_headline(results, out / "headline.png")
-    console.print(f"figure: {figure}; table: {table}; each run's folder is in {out}", highlight=False)
+    run_demo(console, out)
 
 
 def _cmd_bench_live(console: Console, seconds: float, as_json: bool) -> None:

@@ -24,11 +24,17 @@ class Panel:
 
     series: names in :attr:`RunResult.series`; a 2-D series may be narrowed to one
         column with ``"name[k]"`` (for example ``"robot_position[0]"`` for x)
-    ylabel: the axis label, with its unit
+    ylabel: the axis label in words, with its unit in brackets (for example
+        ``"x, into the wall [m]"``)
+    labels: the legend's words, one per drawn line in the order drawn (a ``"name"`` of a
+        2-D series draws one line per column, ``"name[k]"`` one line), for example
+        ``("handle (operator's device)", "robot tool")``; empty: words made from the
+        series keys (``operator_position[0]`` is "operator position, x")
     """
 
     series: tuple[str, ...]
     ylabel: str
+    labels: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -42,11 +48,14 @@ class FigureSpec:
 
 @dataclass(frozen=True)
 class XYFigure:
-    """A figure that plots series against each other (a trajectory), not against time.
+    """A figure that plots series against each other (a trajectory: a path seen from above
+    or from the side), not against time.
 
-    curves: (label, x series reference, y series reference) for each curve
+    curves: (label, x series reference, y series reference) for each curve, the label in
+        words (the legend's)
+    xlabel, ylabel: the axis labels in words, with their units in brackets
     static: (label, xs, ys) curves that do not come from the run (for example the true
-        surface)
+        surface, or a wall's face)
     equal_aspect: draw both axes to the same scale
     """
 
@@ -155,7 +164,8 @@ def narrowed(
 ) -> tuple[dict[str, str], tuple[FigureSpec | XYFigure, ...], dict[str, tuple[str, ...]]]:
     """A scenario's units, figures and MCAP topics narrowed to the series present (a live
     side records only its half): a series with no unit gets "-", one in no topic goes to
-    ``/live``, and a panel, curve or figure left with no series is dropped."""
+    ``/live``, and a panel, curve or figure left with no series is dropped (a panel's
+    ``labels`` keep those of the lines left)."""
     names = set(series)
     kept_units = {k: v for k, v in units.items() if k in names}
     kept_units.update({k: "-" for k in names - set(kept_units)})
@@ -174,10 +184,43 @@ def narrowed(
         for panel in spec.panels:
             refs = tuple(r for r in panel.series if r.partition("[")[0] in names)
             if refs:
-                panels.append(Panel(refs, panel.ylabel))
+                panels.append(Panel(refs, panel.ylabel, _kept_labels(panel, names, series)))
         if panels:
             kept_figures.append(FigureSpec(spec.name, spec.title, tuple(panels)))
     return kept_units, tuple(kept_figures), {k: v for k, v in kept_topics.items() if v}
+
+
+def _kept_labels(panel: Panel, names: set[str], series: dict[str, Any]) -> tuple[str, ...]:
+    """The labels of ``panel``'s lines whose series are in ``names``: a ``"name[k]"``
+    reference draws one line, a present ``"name"`` one per column of ``series[name]``; a
+    missing ``"name"`` is as wide as the labels left over (empty where that cannot be told:
+    two or more missing ``"name"`` references; the figure then names its lines from the
+    keys)."""
+    if not panel.labels or all(r.partition("[")[0] in names for r in panel.series):
+        return panel.labels
+    widths: list[int | None] = []
+    for ref in panel.series:
+        if "[" in ref:
+            widths.append(1)
+        elif ref in names:
+            values = np.asarray(series[ref])
+            widths.append(values.shape[1] if values.ndim == 2 else 1)
+        else:
+            widths.append(None)
+    unknown = widths.count(None)
+    rest = len(panel.labels) - sum(w for w in widths if w is not None)
+    if unknown == 0 and rest != 0:
+        return panel.labels  # miscounted already: drawing it says so
+    if unknown > 1 or rest < 0:
+        return ()
+    kept: list[str] = []
+    start = 0
+    for ref, width in zip(panel.series, widths, strict=True):
+        count = rest if width is None else width
+        if ref.partition("[")[0] in names:
+            kept.extend(panel.labels[start : start + count])
+        start += count
+    return tuple(kept)
 
 
 def keep_recording(

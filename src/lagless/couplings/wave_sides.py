@@ -213,6 +213,10 @@ class WaveRemoteSide:
         self.port_force = np.zeros(3)  # F_s [N]
         self.hold_energy = 0.0
 
+    def commanded(self) -> np.ndarray:
+        """The position the robot is driven to now [m], world frame (x_sd)."""
+        return self.command_position.copy()
+
     def calibrate(self) -> None:
         """Tare the force sensor; call it with the robot at rest in free space."""
         self.force_sensor.tare()

@@ -1,10 +1,14 @@
 """PNG figures of a run, and of several runs overlaid, drawn with Matplotlib's Agg canvas.
 
 A figure has one subplot per :class:`Panel`, stacked vertically on a shared time axis [s].
-A panel's series reference is ``"name"`` (a 1-D series, or every column of a 2-D series,
-labelled ``name[0]``, ``name[1]``, ...) or ``"name[k]"`` (column ``k`` of a 2-D series).
-Only the object-oriented :class:`~matplotlib.figure.Figure` API is used, so drawing needs
-no display and touches no global pyplot state.
+A panel's series reference is ``"name"`` (a 1-D series, or every column of a 2-D series)
+or ``"name[k]"`` (column ``k`` of a 2-D series). Each drawn line is named in the legend by
+the panel's ``labels`` (one per line, in words); a panel without them falls back to words
+made from the key (:func:`series_words`: ``operator_position[0]`` is "operator position, x").
+An :class:`XYFigure` draws series against each other (a path seen from above or from the
+side), its curves named by their own labels. Only the object-oriented
+:class:`~matplotlib.figure.Figure` API is used, so drawing needs no display and touches no
+global pyplot state.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from matplotlib.figure import Figure
 from lagless.errors import ConfigError
 from lagless.results import FigureSpec, Panel, RunResult, XYFigure
 
-__all__ = ["plot_comparison", "plot_figures"]
+__all__ = ["figure_labels", "line_labels", "plot_comparison", "plot_figures", "series_words"]
 
 DPI = 120
 """The resolution of written PNGs [dots per inch]."""
@@ -31,6 +35,7 @@ _PANEL_HEIGHT = 2.4
 _TITLE_HEIGHT = 0.6
 _LINESTYLES = ("-", "--", ":", "-.")
 _COLUMN_REF = re.compile(r"^(?P<name>.+)\[(?P<index>\d+)\]$")
+_AXES = {2: ("x", "y"), 3: ("x", "y", "z")}
 
 Line = tuple[str, np.ndarray]
 """A curve to draw: its label and its values, shape (N,)."""
@@ -41,7 +46,8 @@ def plot_figures(result: RunResult, out_dir: str | Path) -> list[Path]:
 
     Returns the written paths in the order of ``result.figures``. Every figure is checked
     before any is drawn: an unknown series raises :class:`ConfigError` naming the available
-    ones, and nothing is written.
+    ones, as does a panel whose ``labels`` do not name its lines one to one, and nothing is
+    written.
     """
     out = Path(out_dir)
     for spec in result.figures:
@@ -99,9 +105,11 @@ def plot_comparison(
     """Overlay the series of ``panels`` from several runs in one PNG at ``path``.
 
     Each run has its own colour and is labelled with its entry of ``labels``; within a
-    panel, the different series (or columns) of one run differ by line style. Returns
-    ``path``. Raises :class:`ConfigError` where ``results`` is empty, ``labels`` does not
-    match it one to one, ``panels`` is empty, or a run lacks a series.
+    panel, the different series (or columns) of one run differ by line style and are
+    labelled ``"label: line"`` with the panel's words for the line (:func:`line_labels`).
+    Returns ``path``. Raises :class:`ConfigError` where ``results`` is empty, ``labels``
+    does not match it one to one, ``panels`` is empty, a run lacks a series, or a panel's
+    ``labels`` do not match its lines.
     """
     if not results:
         raise ConfigError("plot_comparison needs at least one run")
@@ -144,11 +152,52 @@ def _resolve_panel(result: RunResult, panel: Panel, where: str) -> list[Line]:
     lines: list[Line] = []
     for ref in panel.series:
         lines.extend(_resolve_ref(result, ref, where))
-    return lines
+    if not panel.labels:
+        return lines
+    if len(panel.labels) != len(lines):
+        raise ConfigError(
+            f"{where}: panel {panel.ylabel!r} has {len(panel.labels)} labels for its {len(lines)} lines "
+            f"({', '.join(panel.series)})"
+        )
+    return [(label, values) for label, (_, values) in zip(panel.labels, lines, strict=True)]
+
+
+def line_labels(result: RunResult, panel: Panel, where: str = "panel") -> list[str]:
+    """The legend labels of the lines ``panel`` draws from ``result``, in order: its
+    ``labels``, or else words made from each series key (:func:`series_words`). Raises
+    :class:`ConfigError` (prefixed with ``where``) for an unknown series or a count of
+    ``labels`` that is not the count of lines."""
+    return [label for label, _ in _resolve_panel(result, panel, where)]
+
+
+def figure_labels(result: RunResult, spec: FigureSpec | XYFigure) -> list[str]:
+    """Every legend label of ``spec`` drawn from ``result``, without drawing: each panel's
+    :func:`line_labels`, or an :class:`XYFigure`'s static and curve labels. Raises
+    :class:`ConfigError` where the figure could not be drawn."""
+    where = f"figure {spec.name!r}"
+    if isinstance(spec, XYFigure):
+        for _, x_ref, y_ref in spec.curves:
+            _resolve_ref(result, x_ref, where)
+            _resolve_ref(result, y_ref, where)
+        return [label for label, _, _ in spec.static] + [label for label, _, _ in spec.curves]
+    return [label for lines in _resolve_figure(result, spec) for label, _ in lines]
+
+
+def series_words(name: str, column: int | None = None, width: int = 1) -> str:
+    """A series key in words: underscores become spaces, and column ``column`` of a series
+    ``width`` wide is named x, y (, z) for a 2- or 3-wide series and "column k" otherwise;
+    ``series_words("operator_position", 0, 3)`` is "operator position, x"."""
+    words = " ".join(name.split("_")).strip() or name
+    if column is None:
+        return words
+    axes = _AXES.get(width)
+    part = axes[column] if axes is not None and column < len(axes) else f"column {column}"
+    return f"{words}, {part}"
 
 
 def _resolve_ref(result: RunResult, ref: str, where: str) -> list[Line]:
-    """The curves of one series reference: ``"name"`` or ``"name[k]"``."""
+    """The curves of one series reference, ``"name"`` or ``"name[k]"``, each labelled in
+    words (:func:`series_words`)."""
     column: int | None = None
     name = ref
     if ref not in result.series:
@@ -162,14 +211,15 @@ def _resolve_ref(result: RunResult, ref: str, where: str) -> list[Line]:
     if values.ndim == 1:
         if column is not None:
             raise ConfigError(f"{where}: {ref!r} picks a column of 1-D series {name!r}")
-        return [(name, values)]
+        return [(series_words(name), values)]
     if values.ndim != 2:
         raise ConfigError(f"{where}: series {name!r} has shape {values.shape}, not (N,) or (N, k)")
+    width = values.shape[1]
     if column is None:
-        return [(f"{name}[{k}]", values[:, k]) for k in range(values.shape[1])]
-    if column >= values.shape[1]:
-        raise ConfigError(f"{where}: {ref!r} is out of range; {name!r} has {values.shape[1]} columns")
-    return [(ref, values[:, column])]
+        return [(series_words(name, k, width), values[:, k]) for k in range(width)]
+    if column >= width:
+        raise ConfigError(f"{where}: {ref!r} is out of range; {name!r} has {width} columns")
+    return [(series_words(name, column, width), values[:, column])]
 
 
 def _new_figure(n_panels: int, title: str) -> tuple[Figure, list[Axes]]:
@@ -185,11 +235,12 @@ def _new_figure(n_panels: int, title: str) -> tuple[Figure, list[Axes]]:
 
 
 def _finish_axes(ax: Axes, ylabel: str) -> None:
-    """Label, grid and (where anything is drawn) a legend for one panel."""
+    """Label, grid and (where anything is drawn) a legend for one panel, placed where it
+    covers the least of the lines."""
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
+        ax.legend(loc="best", fontsize="small", framealpha=0.8)
 
 
 def _save(figure: Figure, path: Path) -> None:

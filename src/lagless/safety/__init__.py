@@ -13,7 +13,7 @@
   (±0.14 m around home), the force's magnitude is clamped (20 N), and a non-finite target
   or force becomes a hold.
 * :class:`SafeRemoteSide` (:mod:`~lagless.safety.side`): composes them around a
-  :class:`~lagless.systems.direct.remote.RemoteSide`'s controller and endpoint; a scenario schedules
+  :class:`~lagless.remote.RemoteSide`'s controller and endpoint; a scenario schedules
   ``safe.control`` in place of ``remote.control``.
 * :class:`SafeCommandedSide` (:mod:`~lagless.safety.commanded`): the same for a side with a
   control step of its own (a model-mediated side), which it keeps, feeding it the safe

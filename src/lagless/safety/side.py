@@ -1,6 +1,6 @@
 """The remote side's safety layer, composed around an existing side's controller and endpoint.
 
-:class:`SafeRemoteSide` takes a :class:`~lagless.systems.direct.remote.RemoteSide` (or anything shaped
+:class:`SafeRemoteSide` takes a :class:`~lagless.remote.RemoteSide` (or anything shaped
 like it: :class:`CartesianSide`) and replaces its ``control`` step; the side itself is not
 changed, and its ``sense`` step runs as before. Every control tick it
 
@@ -64,7 +64,7 @@ class Actuated(Protocol):
 
 class CartesianSide(Protocol):
     """What :class:`SafeRemoteSide` uses of a remote side (a
-    :class:`~lagless.systems.direct.remote.RemoteSide`)."""
+    :class:`~lagless.remote.RemoteSide`)."""
 
     @property
     def drives(self) -> Actuated:

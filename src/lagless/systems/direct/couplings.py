@@ -14,34 +14,30 @@ deadband     direct, a command only past the deadband         a state only past 
 mmt          the local wall model                             tracks the position, fits the wall
              (:mod:`lagless.systems.direct.wall_model`)       and sends it when it changed
 ===========  ===============================================  ===================================
+
+The position-forward ones (direct, tdpa1, tdpa2, deadband) are built by
+:mod:`lagless.couplings.position_sides`, which the point-cloud system's book and plank shares.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
-
-import numpy as np
 
 from lagless.clock import TICK, Rate
 from lagless.codecs.deadband import DeadbandCoder
+from lagless.config import check, param
 from lagless.control import CartesianController
-from lagless.couplings.tdpa import PassiveFeedback
+from lagless.couplings.position_sides import PositionCouplingParams, position_local_side, position_robot_side
 from lagless.couplings.wave import WaveFilter
-from lagless.couplings.wave_sides import WaveLocalSide, WaveMaster, WaveRemoteSide
+from lagless.couplings.wave_sides import WAVE_FORCES, WaveLocalSide, WaveMaster, WaveRemoteSide
 from lagless.link import Endpoint
-from lagless.local import DirectFeedback, LocalSide
+from lagless.local import LocalSide
 from lagless.messages import WaveForward
 from lagless.operators import HapticDevice
+from lagless.remote import RemoteSide
 from lagless.run import SideControl
 from lagless.sensors import Encoders, ForceSensor
-from lagless.systems.direct.coupled_sides import (
-    DeadbandLocalSide,
-    DeadbandRemoteSide,
-    TwoPortFeedback,
-    TwoPortLocalSide,
-    TwoPortRemoteSide,
-)
-from lagless.systems.direct.remote import RemoteSide
 from lagless.systems.direct.wall_model import WallFeedback, WallModel, WallModelRemoteSide
 from lagless.systems.direct.world import WallParams
 from lagless.world import World
@@ -49,7 +45,34 @@ from lagless.world import World
 if TYPE_CHECKING:
     from lagless.systems.direct.scenario import DirectConfig
 
-__all__ = ["RobotSide", "commanded_position", "local_side", "robot_side", "side_control"]
+__all__ = ["DirectWaveParams", "RobotSide", "local_side", "robot_side", "side_control"]
+
+
+@dataclass(frozen=True)
+class DirectWaveParams:
+    """Wave variables on ``direct`` (:mod:`lagless.couplings.wave`, Niemeyer and Slotine)."""
+
+    impedance: float = param(
+        20.0,
+        "N·s/m",
+        "wave impedance b (a channel of one-way delay T feels like a spring b/T)",
+        low=0.01,
+        high=1e4,
+    )
+    matching: bool = param(True, "-", "a damper b in parallel at the robot's port (no reflected waves)")
+    wave_filter: float = param(
+        0.0, "Hz", "cutoff of the low-pass filter of each received wave (0: none)", low=0.0, high=500.0
+    )
+    wave_force: str = param(
+        "controller",
+        "-",
+        "force of the robot's port: its PD controller's or its sensor's",
+        choices=WAVE_FORCES,
+    )
+
+    def __post_init__(self) -> None:
+        check(self)
+
 
 RobotSide = RemoteSide | WaveRemoteSide
 """A robot site of ``direct``: a position-tracking one, or the wave port's."""
@@ -94,49 +117,42 @@ def robot_side(
             config.wave.wave_force,
             home=world.home,
         )
-    site = (world, endpoint, controller, force_sensor, encoders, Rate.from_hz(config.state_rate), world.home)
-    if coupling == "tdpa2":
-        return TwoPortRemoteSide(*site, period=TICK, params=config.tdpa2)
-    if coupling == "deadband":
-        band = config.deadband
-        return DeadbandRemoteSide(*site, coder=DeadbandCoder(band.weber, band.force_floor))
     if coupling == "mmt":
+        site = (
+            world,
+            endpoint,
+            controller,
+            force_sensor,
+            encoders,
+            Rate.from_hz(config.state_rate),
+            world.home,
+        )
         return WallModelRemoteSide(*site, params=config.mmt, normal=_outward(config))
-    return RemoteSide(*site)
-
-
-def commanded_position(side: RobotSide) -> np.ndarray:
-    """Where the robot site drives the tool now [m], world frame."""
-    if isinstance(side, WaveRemoteSide):
-        return side.command_position
-    if isinstance(side, TwoPortRemoteSide):
-        return side.commanded()
-    return np.array(side.target_position)
+    return position_robot_side(
+        PositionCouplingParams.of(config),
+        world,
+        endpoint,
+        controller,
+        force_sensor,
+        encoders,
+        period=TICK,
+        home=world.home,
+    )
 
 
 def local_side(config: DirectConfig, device: HapticDevice, endpoint: Endpoint, hand_mass: float) -> LocalSide:
     """The operator's side of ``config.coupling`` (module table); ``hand_mass`` [kg] is the
     hand's share of the moving mass at the handle."""
     coupling = config.coupling
-    moving = device.params.mass + hand_mass
-    peak = device.params.max_force
-    commands = Rate.from_hz(config.command_rate)
     if coupling == "wave":
         b = config.wave.impedance
         master = WaveMaster(b, 1.0, config.force_scale, WaveFilter(config.wave.wave_filter, TICK))
         return WaveLocalSide(device, endpoint, master, DeadbandCoder(0.0))
-    if coupling == "tdpa1":
-        feedback = PassiveFeedback(DirectFeedback(config.force_scale), TICK, config.tdpa, peak, moving)
-        return LocalSide(device, endpoint, feedback, commands)
-    if coupling == "tdpa2":
-        params = config.tdpa2
-        two_port = TwoPortFeedback(config.force_scale, TICK, moving, peak, params)
-        return TwoPortLocalSide(device, endpoint, two_port, commands, Rate.from_hz(params.report_rate))
-    if coupling == "deadband":
-        return DeadbandLocalSide(device, endpoint, config.deadband, config.force_scale)
     if coupling == "mmt":
         # the face as the tool's centre meets it: the declared wall less the tool's radius
         face = config.wall_distance - WallParams().tool_radius + config.mmt.declared_error
         declared = WallModel(_outward(config), face, config.mmt.k0)
-        return LocalSide(device, endpoint, WallFeedback(declared, config.mmt), commands)
-    return LocalSide(device, endpoint, DirectFeedback(config.force_scale), commands)
+        return LocalSide(
+            device, endpoint, WallFeedback(declared, config.mmt), Rate.from_hz(config.command_rate)
+        )
+    return position_local_side(PositionCouplingParams.of(config), device, endpoint, hand_mass, TICK)

@@ -17,6 +17,7 @@ network link.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -25,6 +26,7 @@ import numpy as np
 from lagless.clock import TICK, Rate, Scheduler, StepFn
 from lagless.config import as_dict, check, group, param
 from lagless.control import CartesianController, CartesianGains
+from lagless.couplings.position_sides import DeadbandParams, DeadbandRemoteSide
 from lagless.couplings.tdpa import TdpaParams
 from lagless.couplings.tdpa2 import TwoPortParams
 from lagless.link import Capabilities, Endpoint
@@ -38,15 +40,14 @@ from lagless.operators import (
     WallTask,
     device_preset,
 )
-from lagless.results import FigureSpec, MetricValue, Panel, RunResult, narrowed
+from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure, narrowed
 from lagless.run import HalfDefaults, Plan, Streams, run_plan, schedule_robot_site, symmetric_channels
 from lagless.scenarios.base import ProgressFn
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
-from lagless.systems.direct.coupled_sides import DeadbandParams, DeadbandRemoteSide, DirectWaveParams
 from lagless.systems.direct.couplings import (
+    DirectWaveParams,
     RobotSide,
-    commanded_position,
     local_side,
     robot_side,
     side_control,
@@ -201,7 +202,7 @@ class DirectRemoteHalf(HalfDefaults):
         world, remote = self.world, self.remote
         row = [
             *world.tool_position().tolist(),
-            *commanded_position(remote).tolist(),
+            *remote.commanded().tolist(),
             *remote.measured_force.tolist(),
             *world.contact_force().tolist(),
         ]
@@ -341,24 +342,56 @@ _UNITS = {
     "operator_energy": "J",
 }
 
-_FIGURES = (
+_HANDLE = "handle (operator's device)"
+_TOOL = "robot tool"
+_FIGURES: tuple[FigureSpec | XYFigure, ...] = (
     FigureSpec(
         "position",
-        "Operator and robot position",
+        "Operator and robot position, relative to the robot's home",
         (
-            Panel(("operator_position[0]", "robot_position[0]", "hand_target[0]"), "x, into the wall [m]"),
-            Panel(("operator_position[1]", "robot_position[1]", "hand_target[1]"), "y, along the wall [m]"),
+            Panel(
+                ("operator_position[0]", "robot_position[0]", "hand_target[0]"),
+                "x, into the wall [m]",
+                (_HANDLE, _TOOL, "operator's hand target"),
+            ),
+            Panel(
+                ("operator_position[1]", "robot_position[1]", "hand_target[1]"),
+                "y, along the wall [m]",
+                (_HANDLE, _TOOL, "operator's hand target"),
+            ),
         ),
     ),
     FigureSpec(
         "force",
         "Displayed and contact force",
         (
-            Panel(("display_force[0]", "contact_force[0]", "measured_force[0]"), "force x [N]"),
-            Panel(("display_force[1]", "contact_force[1]"), "force y [N]"),
+            Panel(
+                ("display_force[0]", "contact_force[0]", "measured_force[0]"),
+                "force x, into the wall [N]",
+                ("displayed on the handle", "wall on the robot tool (true)", "robot's force sensor"),
+            ),
+            Panel(
+                ("display_force[1]", "contact_force[1]"),
+                "force y, along the wall [N]",
+                ("displayed on the handle", "wall on the robot tool (true)"),
+            ),
         ),
     ),
-    FigureSpec("energy", "Energy at the operator's port", (Panel(("operator_energy",), "energy in [J]"),)),
+    FigureSpec(
+        "energy",
+        "Energy at the operator's port",
+        (Panel(("operator_energy",), "energy into the port [J]", ("from the hand (below 0: generated)",)),),
+    ),
+    XYFigure(
+        "paths",
+        "Handle and robot tool paths seen from above, relative to the robot's home",
+        (
+            (_HANDLE, "operator_position[0]", "operator_position[1]"),
+            (_TOOL, "robot_position[0]", "robot_position[1]"),
+        ),
+        "x, into the wall [m]",
+        "y, along the wall [m]",
+    ),
 )
 
 _TOPICS = {
@@ -387,7 +420,20 @@ def direct_result(
     usual = [name for name in _UNITS if name in series]
     series = {name: series[name] for name in [*usual, *(n for n in series if n not in _UNITS)]}
     units, figures, topics = narrowed(series, _UNITS, _FIGURES, _TOPICS)
+    figures = tuple(_with_wall(f, config, series) if isinstance(f, XYFigure) else f for f in figures)
     return RunResult("direct", as_dict(config), seed, t, series, units, metrics, figures, topics)
+
+
+def _with_wall(figure: XYFigure, config: DirectConfig, series: dict[str, np.ndarray]) -> XYFigure:
+    """``figure`` (the paths seen from above) with the wall's face drawn where the tool's
+    centre meets it, ``wall_distance`` less the tool's radius from home along x, over the
+    paths' span along y (and 1 cm beyond each end)."""
+    face = config.wall_distance - WallParams().tool_radius
+    along = [series[name][:, 1] for name in ("operator_position", "robot_position") if name in series]
+    low = min((float(y.min()) for y in along if y.size), default=0.0) - 0.01
+    high = max((float(y.max()) for y in along if y.size), default=0.0) + 0.01
+    wall = ("wall face, where the tool's centre meets it", (face, face), (low, high))
+    return dataclasses.replace(figure, static=(wall,))
 
 
 def direct_plan() -> Plan:

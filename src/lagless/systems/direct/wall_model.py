@@ -42,7 +42,7 @@ from lagless.config import check, param
 from lagless.local import DirectFeedback
 from lagless.messages import Message, ModelUpdate, NewestOnly, Packet
 from lagless.operators import HapticDevice
-from lagless.systems.direct.remote import RemoteSide
+from lagless.remote import RemoteSide
 
 __all__ = ["DEPTHS", "WallEstimator", "WallFeedback", "WallModel", "WallModelParams", "WallModelRemoteSide"]
 

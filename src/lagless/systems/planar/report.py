@@ -145,37 +145,56 @@ def willaert_result(
     surface = SurfaceLayout.declared(config.surface).arc(arc)
     trajectory = XYFigure(
         "trajectory",
-        "Operator and slave over the curved surface (task frame)",
+        "Operator and slave over the curved surface, seen from above (task frame)",
         (
-            ("operator (device)", "operator_position[0]", "operator_position[1]"),
+            ("handle (operator's device)", "operator_position[0]", "operator_position[1]"),
             ("slave tip (true)", "tip_position[0]", "tip_position[1]"),
-            ("slave tip (from encoders)", "tip_measured[0]", "tip_measured[1]"),
+            ("slave tip (from the encoders)", "tip_measured[0]", "tip_measured[1]"),
         ),
-        "x [m]",
-        "y [m]",
-        static=(("surface", tuple(surface[:, 0].tolist()), tuple(surface[:, 1].tolist())),),
+        "x, from the tip's start [m]",
+        "y, from the tip's start [m]",
+        static=(("curved surface", tuple(surface[:, 0].tolist()), tuple(surface[:, 1].tolist())),),
     )
+    truth = "true surface normal at the tip"
     normal = FigureSpec(
         "normal",
         "Normal angle against the x axis: sources (where reliable) and truth",
         (
-            Panel(("true_normal_deg", "n_force_deg", "n_vision_deg", "n_trajectory_deg"), "angle [°]"),
-            Panel(("true_normal_deg", "model_normal_deg"), "model angle [°]"),
+            Panel(
+                ("true_normal_deg", "n_force_deg", "n_vision_deg", "n_trajectory_deg"),
+                "normal angle [°]",
+                (truth, "from the contact force", "from stereo vision", "from the tip's trajectory"),
+            ),
+            Panel(
+                ("true_normal_deg", "model_normal_deg"),
+                "model normal angle [°]",
+                (truth, "plane model's normal (the estimator's choice)"),
+            ),
         ),
     )
     sources = FigureSpec(
         "sources",
         "Information source of n and p (0 none, 1 force, 2 history, 3 vision, 4 trajectory, 5 position)",
         (
-            Panel(("n_source",), "source of n"),
-            Panel(("p_source",), "source of p"),
-            Panel(("estimator_contact",), "in contact"),
+            Panel(("n_source",), "source of n (code)", ("source of the normal n",)),
+            Panel(("p_source",), "source of p (code)", ("source of the point p",)),
+            Panel(
+                ("estimator_contact",),
+                "in contact (1 = yes)",
+                ("estimator's contact test (force above its threshold)",),
+            ),
         ),
     )
     forces = FigureSpec(
         "force_orientation",
         "Orientation of the interaction forces (above 1 N)",
-        (Panel(("operator_force_deg", "environment_force_deg"), "angle [°]"),),
+        (
+            Panel(
+                ("operator_force_deg", "environment_force_deg"),
+                "force angle against the x axis [°]",
+                ("displayed on the operator's hand", "surface on the slave tip"),
+            ),
+        ),
     )
     figures = (trajectory, normal, sources, forces) if bilateral else (trajectory, normal)
     units = {k: ("°" if k.endswith("_deg") else "-") for k in s}

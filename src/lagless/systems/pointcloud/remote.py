@@ -1,6 +1,6 @@
 """The remote side of point-cloud model-mediated teleoperation (point-cloud MMT paper).
 
-Like :mod:`lagless.systems.direct.remote`, it runs in two steps around each physics step:
+Like :mod:`lagless.remote`, it runs in two steps around each physics step:
 
 * :meth:`CloudRemoteSide.control`, before it: take the newest operator command and drive
   the Cartesian impedance controller to it, with the force protection of eq. (13);

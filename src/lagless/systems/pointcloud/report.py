@@ -10,8 +10,9 @@ import numpy as np
 from lagless.clock import TICK
 from lagless.config import as_dict
 from lagless.metrics import operator_port_metrics, rms
-from lagless.results import FigureSpec, MetricValue, Panel, RunResult, narrowed
-from lagless.systems.pointcloud.world import OBJECTS, book_edge
+from lagless.results import FigureSpec, MetricValue, Panel, RunResult, XYFigure, narrowed
+from lagless.systems.pointcloud.plan import POINT_A, POINT_B
+from lagless.systems.pointcloud.world import OBJECTS, book_edge, surface_height
 
 if TYPE_CHECKING:
     from lagless.systems.pointcloud.exploration import XuConfig
@@ -224,47 +225,73 @@ _UNITS = {
     "forces_agree": "-",
     "stable_model": "-",
 }
-_FIGURES = (
+_HIP = "haptic interaction point (handle, mapped to the world)"
+_TOOL = "robot tool (true)"
+_RENDERED = "rendered to the operator (local model)"
+_MEASURED = "measured at the robot tool"
+_FIGURES: tuple[FigureSpec | XYFigure, ...] = (
     FigureSpec(
         "positions",
         "Master (HIP) and slave position, world frame (Fig. 12 a-c)",
         (
-            Panel(("hip[0]", "tool_position[0]"), "x [m]"),
-            Panel(("hip[1]", "tool_position[1]"), "y [m]"),
-            Panel(("hip[2]", "tool_position[2]"), "z [m]"),
+            Panel(("hip[0]", "tool_position[0]"), "x, along the path [m]", (_HIP, _TOOL)),
+            Panel(("hip[1]", "tool_position[1]"), "y, across the path [m]", (_HIP, _TOOL)),
+            Panel(("hip[2]", "tool_position[2]"), "z, height above the table [m]", (_HIP, _TOOL)),
         ),
     ),
     FigureSpec(
         "forces",
         "Locally rendered and remotely measured force (Fig. 12 d-f)",
         (
-            Panel(("display_force[0]", "measured_force[0]"), "x [N]"),
-            Panel(("display_force[1]", "measured_force[1]"), "y [N]"),
-            Panel(("display_force[2]", "measured_force[2]"), "z [N]"),
+            Panel(("display_force[0]", "measured_force[0]"), "force x [N]", (_RENDERED, _MEASURED)),
+            Panel(("display_force[1]", "measured_force[1]"), "force y [N]", (_RENDERED, _MEASURED)),
+            Panel(("display_force[2]", "measured_force[2]"), "force z [N]", (_RENDERED, _MEASURED)),
         ),
     ),
     FigureSpec(
         "transparency",
         "Force magnitudes a forward delay apart, and where they agree within 10 % (Sec. V-C)",
         (
-            Panel(("display_force_norm_shifted", "measured_force_norm"), "|f| [N]"),
-            Panel(("forces_agree", "stable_model"), "1 = yes (contact samples)"),
+            Panel(
+                ("display_force_norm_shifted", "measured_force_norm"),
+                "force magnitude |f| [N]",
+                (f"{_RENDERED}, a forward delay later", _MEASURED),
+            ),
+            Panel(
+                ("forces_agree", "stable_model"),
+                "1 = yes (contact samples)",
+                ("forces within 10 % (JND)", "stable model of the object"),
+            ),
         ),
     ),
     FigureSpec(
         "properties",
         "Estimated and rendered stiffness and friction (Fig. 13)",
         (
-            Panel(("estimated_k", "rendered_k"), "k [N/m]"),
-            Panel(("estimated_mu", "rendered_mu"), "µ [-]"),
+            Panel(
+                ("estimated_k", "rendered_k"),
+                "stiffness k [N/m]",
+                ("estimated at the robot site", "rendered to the operator"),
+            ),
+            Panel(
+                ("estimated_mu", "rendered_mu"),
+                "friction coefficient µ [-]",
+                ("estimated at the robot site", "rendered to the operator"),
+            ),
         ),
     ),
     FigureSpec(
         "packet_rate",
         "Backward packet rate, 1 s window (Fig. 14)",
-        (Panel(("backward_packet_rate",), "packets/s"), Panel(("slave_contact",), "slave in contact")),
+        (
+            Panel(
+                ("backward_packet_rate",), "packet rate [1/s]", ("backward packets, robot site to operator",)
+            ),
+            Panel(("slave_contact",), "in contact (1 = yes)", ("slave in contact",)),
+        ),
     ),
 )
+"""The figures over time; :func:`xu_result` adds the side view (its surface from the config)."""
 _TOPICS = {
     "/operator": (
         "operator_position", "operator_velocity", "hand_force", "display_force", "hip", "proxy",
@@ -284,6 +311,26 @@ def xu_result(
     config: XuConfig, seed: int, t: np.ndarray, series: Series, metrics: dict[str, MetricValue]
 ) -> RunResult:
     """The :class:`RunResult` of ``xu_exploration`` for the series recorded (both halves',
-    or one half's: the units, figures and MCAP topics are narrowed to the series present)."""
-    units, figures, topics = narrowed(series, _UNITS, _FIGURES, _TOPICS)
+    or one half's: the units, figures and MCAP topics are narrowed to the series present).
+
+    Its figures are :data:`_FIGURES` and a side view: the paths in the x-z plane, the one
+    the exploration moves in (y stays 0: the plan's waypoints all lie at world y = 0,
+    :mod:`~lagless.systems.pointcloud.plan`), over the height at which the tool's centre
+    touches the book and the plank (their true top plus the tool's radius)."""
+    scene = config.scene
+    xs = np.array((POINT_A - 0.04, book_edge(), POINT_B + 0.04))
+    touch = surface_height(xs, scene) + scene.tool_radius
+    side = XYFigure(
+        "side_view",
+        "Master (HIP) and slave paths over the book and plank, seen from the side (heights stretched)",
+        (
+            (_HIP, "hip[0]", "hip[2]"),
+            (_TOOL, "tool_position[0]", "tool_position[2]"),
+        ),
+        "x, along the path, world frame [m]",
+        "z, height above the table [m]",
+        static=(("where the tool's centre touches the surface", tuple(xs.tolist()), tuple(touch.tolist())),),
+        equal_aspect=False,
+    )
+    units, figures, topics = narrowed(series, _UNITS, (*_FIGURES, side), _TOPICS)
     return RunResult("xu_exploration", as_dict(config), seed, t, series, units, metrics, figures, topics)

@@ -34,6 +34,11 @@ Choices (measured on this task at 1 s round trip; see ``lagless params xu_wave``
   [42] the slave's wave is built from the measured force); ``wave_force = controller`` uses
   its PD controller's force instead (noise-free in simulation, so far fewer packets).
 
+Other couplings on the same path (``--set coupling=NAME``): ``direct`` position-force,
+``tdpa1`` and ``tdpa2`` (the one-port and two-port passivity controllers) and ``deadband``
+(the perceptual deadband), with the sides of :mod:`lagless.couplings.position_sides` that
+``direct``'s wall uses too; model mediation on this path is ``xu_exploration``.
+
 Simplification: the robot starts at the tool position that the device origin maps to
 (``MAP_ORIGIN``), at rest, as after a homing move; the world is placed there before the run.
 """
@@ -42,12 +47,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from lagless.clock import Rate
 from lagless.config import check, group, param
+from lagless.couplings.position_sides import POSITION_COUPLINGS, DeadbandParams
+from lagless.couplings.tdpa import TdpaParams
+from lagless.couplings.tdpa2 import TwoPortParams
 from lagless.couplings.wave_sides import WAVE_FORCES
 from lagless.messages import WaveForward
 from lagless.operators import DEVICE_PRESETS, OperatorParams
 from lagless.results import RunResult
-from lagless.run import Plan, run_plan, symmetric_channels
+from lagless.run import Plan, SideControl, run_plan, symmetric_channels
 from lagless.scenarios.base import ProgressFn
 from lagless.systems.pointcloud.wave_halves import (
     WaveLocalHalf,
@@ -63,13 +72,24 @@ from lagless.systems.pointcloud.wave_report import (
 )
 from lagless.systems.pointcloud.world import BookPlankParams
 
-__all__ = ["XuWave", "XuWaveConfig", "wave_plan"]
+__all__ = ["BOOK_COUPLINGS", "XuWave", "XuWaveConfig", "side_control", "wave_plan"]
+
+BOOK_COUPLINGS = ("wave", *POSITION_COUPLINGS)
+"""The bilateral couplings ``xu_wave`` runs with (``--set coupling=NAME``); model mediation on
+the same path is the point-cloud system itself, ``xu_exploration``."""
 
 
 @dataclass(frozen=True)
 class XuWaveConfig:
     """Parameters of the ``xu_wave`` scenario (see ``lagless params xu_wave``)."""
 
+    coupling: str = param(
+        "wave",
+        "-",
+        "bilateral coupling: wave variables with deadband coding, direct position-force, the one-port "
+        "(tdpa1) or two-port (tdpa2) passivity controller, or the perceptual deadband",
+        choices=BOOK_COUPLINGS,
+    )
     delay: float = param(
         1.0, "s", "round-trip delay, split equally between the directions", low=0.0, high=10.0
     )
@@ -118,17 +138,39 @@ class XuWaveConfig:
     energy_tolerance: float = param(
         0.05, "J", "energy the operator's port may generate and still count as stable", low=0.0, high=100.0
     )
+    command_rate: float = param(
+        1000.0,
+        "Hz",
+        "rate of operator commands, position-forward couplings (1000/n Hz)",
+        low=1.0,
+        high=1000.0,
+    )
+    state_rate: float = param(
+        1000.0, "Hz", "rate of robot states, position-forward couplings (1000/n Hz)", low=1.0, high=1000.0
+    )
     operator: OperatorParams = group(OperatorParams)
     scene: BookPlankParams = group(BookPlankParams)
+    tdpa: TdpaParams = group(TdpaParams)
+    tdpa2: TwoPortParams = group(TwoPortParams)
+    deadband: DeadbandParams = group(DeadbandParams)
 
     def __post_init__(self) -> None:
         check(self)
+        Rate.from_hz(self.command_rate)
+        Rate.from_hz(self.state_rate)
+
+
+def side_control(config: XuWaveConfig) -> SideControl:
+    """How the live safety layer guards the robot site: the wave side keeps its own control
+    step, each forward wave a command to the safety layer; the two-port side keeps its own
+    (its command carries the drift); the others track the commanded position."""
+    if config.coupling == "wave":
+        return SideControl(True, (WaveForward,))
+    return SideControl(config.coupling == "tdpa2")
 
 
 def wave_plan() -> Plan:
-    """The plan of ``xu_wave``: its two halves over a link, and its metrics. Served live,
-    the wave side keeps its own control step, each forward wave a command to the safety
-    layer."""
+    """The plan of ``xu_wave``: its two halves over a link, and its metrics."""
     return Plan(
         name="xu_wave",
         streams=wave_streams,
@@ -140,8 +182,7 @@ def wave_plan() -> Plan:
         local_metrics=wave_local_metrics,
         joint_metrics=wave_joint_metrics,
         result=xu_wave_result,
-        own_control=True,
-        drive_messages=(WaveForward,),
+        control=side_control,
     )
 
 
@@ -149,7 +190,10 @@ class XuWave:
     """Wave-variable teleoperation with deadband coding on the book-and-plank exploration."""
 
     name = "xu_wave"
-    description = "wave variables + 10 % Weber deadband on the book-and-plank exploration (Table IV)"
+    description = (
+        "wave variables + 10 % Weber deadband on the book-and-plank exploration (Table IV), "
+        "or another classic coupling"
+    )
 
     def default_config(self) -> XuWaveConfig:
         return XuWaveConfig()

@@ -1,5 +1,5 @@
 """The two halves of ``xu_wave``: the robot site and the operator's site of wave-variable
-teleoperation with deadband coding.
+teleoperation with deadband coding, or of another classic coupling (``coupling``).
 
 The simulated run composes both over a simulated link (:func:`~lagless.run.run_plan`); a
 live run (``lagless serve remote|local xu_wave``) builds one of them on each machine. The
@@ -8,29 +8,35 @@ position, so each one counts there as a command to stay where the robot is
 (:class:`~lagless.safety.SafeCommandedSide`'s ``drive_messages``).
 
 * :class:`WaveRemoteHalf`: the book-and-plank world with the tool placed at ``MAP_ORIGIN``,
-  the robot's force sensor and encoders, and :class:`~lagless.couplings.wave_sides.WaveRemoteSide`.
+  the robot's force sensor and encoders, and
+  :class:`~lagless.couplings.wave_sides.WaveRemoteSide` (``coupling=wave``) or the
+  coupling's robot site from :func:`~lagless.couplings.position_sides.position_robot_side`.
 * :class:`WaveLocalHalf`: the contour-following operator (the ``xu_exploration`` plan), the
-  haptic device and :class:`~lagless.couplings.wave_sides.WaveLocalSide`.
+  haptic device and :class:`~lagless.couplings.wave_sides.WaveLocalSide` or the coupling's
+  operator's side from :func:`~lagless.couplings.position_sides.position_local_side`.
 
-Each records its own series, the packets it sent so far and its deadband's hold energy
-included, so that the metrics come from the series alone
+Each records its own series, the packets it sent so far (and, with waves, its deadband's
+hold energy) included, so that the metrics come from the series alone
 (:mod:`lagless.systems.pointcloud.wave_report`).
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lagless.clock import TICK, Scheduler, StepFn
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.control import CartesianController, CartesianGains
+from lagless.couplings.position_sides import PositionCouplingParams, position_local_side, position_robot_side
 from lagless.couplings.wave import WaveFilter
 from lagless.couplings.wave_sides import WaveLocalSide, WaveMaster, WaveRemoteSide
 from lagless.link import Capabilities, Endpoint
+from lagless.local import LocalSide
 from lagless.operators import ContourOperator, HapticDevice, device_preset
+from lagless.remote import RemoteSide
 from lagless.run import HalfDefaults, Streams, schedule_robot_site
 from lagless.scenarios.loop import OperatorLoop
 from lagless.sensors import Encoders, ForceSensor
@@ -41,7 +47,7 @@ from lagless.systems.pointcloud.world import build_book_plank_world, place_tool
 if TYPE_CHECKING:
     from lagless.systems.pointcloud.wave_comparator import XuWaveConfig
 
-__all__ = ["WaveLocalHalf", "WaveRemoteHalf", "wave_capabilities", "wave_streams"]
+__all__ = ["WaveLocalHalf", "WaveRemoteHalf", "position_params", "wave_capabilities", "wave_streams"]
 
 
 def wave_streams(seed: int) -> Streams:
@@ -72,6 +78,13 @@ def _deadband(config: XuWaveConfig) -> DeadbandCoder:
     return DeadbandCoder(config.weber, floor)
 
 
+def position_params(config: XuWaveConfig) -> PositionCouplingParams:
+    """The position-forward couplings' parameters from ``config``; the two-port's energy
+    reports are converted by ``force_scale / POSITION_SCALE`` (the robot moves twice the
+    handle under the same force, so it does twice the work)."""
+    return PositionCouplingParams.of(config, energy_scale=config.force_scale / POSITION_SCALE)
+
+
 class WaveRemoteHalf(HalfDefaults):
     """The robot site of ``xu_wave`` (see the module notes).
 
@@ -82,18 +95,11 @@ class WaveRemoteHalf(HalfDefaults):
     The force sensor is tared at construction, with the tool at rest in free space.
     """
 
-    layout: ClassVar[dict[str, int]] = {
-        "robot_position": 3,
-        "robot_command": 3,
-        "measured_force": 3,
-        "contact_force": 3,
-        "wave_backward": 3,
-        "sent_backward": 1,
-        "hold_energy_backward": 1,
-    }
+    layout: dict[str, int]
     """The recorded series and their widths: positions in the world frame while recording,
     made relative to ``MAP_ORIGIN`` by :meth:`finish`; ``sent_backward`` the packets sent so
-    far, ``hold_energy_backward`` the deadband's hold energy so far [J]."""
+    far; with ``coupling=wave`` also ``wave_backward`` and ``hold_energy_backward``, the
+    deadband's hold energy so far [J]."""
 
     def __init__(self, config: XuWaveConfig, endpoint: Endpoint, sensor_rng: np.random.Generator) -> None:
         scene = config.scene
@@ -105,23 +111,37 @@ class WaveRemoteHalf(HalfDefaults):
             mass=scene.tool_mass,
             force_limit=scene.force_limit,
         )
-        b = _impedance(config)
-        self.remote = WaveRemoteSide(
+        parts = (
             world,
             endpoint,
             CartesianController(gains),
             ForceSensor(world.tool_force_raw, config.force_noise, sensor_rng),
             Encoders(world, config.encoder_resolution),
-            b.copy(),
-            b.copy() if config.impedance_matching else 0.0,
-            _deadband(config),
-            WaveFilter(config.wave_filter, TICK),
-            config.wave_force,
-            home=MAP_ORIGIN,
-            position_scale=POSITION_SCALE,
         )
+        self.remote: WaveRemoteSide | RemoteSide
+        if config.coupling == "wave":
+            b = _impedance(config)
+            self.remote = WaveRemoteSide(
+                *parts,
+                b.copy(),
+                b.copy() if config.impedance_matching else 0.0,
+                _deadband(config),
+                WaveFilter(config.wave_filter, TICK),
+                config.wave_force,
+                home=MAP_ORIGIN,
+                position_scale=POSITION_SCALE,
+            )
+        else:
+            params = position_params(config)
+            self.remote = position_robot_side(
+                params, *parts, period=TICK, home=MAP_ORIGIN, position_scale=POSITION_SCALE
+            )
         self.remote.calibrate()
         self._endpoint = endpoint
+        self.layout = {"robot_position": 3, "robot_command": 3, "measured_force": 3, "contact_force": 3}
+        self.layout["sent_backward"] = 1
+        if isinstance(self.remote, WaveRemoteSide):
+            self.layout |= {"wave_backward": 3, "hold_energy_backward": 1}
 
     def schedule(self, scheduler: Scheduler, control: StepFn | None = None) -> None:
         """The robot site's components (:func:`~lagless.run.schedule_robot_site`)."""
@@ -130,15 +150,16 @@ class WaveRemoteHalf(HalfDefaults):
     def row(self) -> list[float]:
         """This tick's values of :attr:`layout`."""
         remote, world = self.remote, self.world
-        return [
+        row = [
             *world.tool_position().tolist(),
-            *remote.command_position.tolist(),
+            *remote.commanded().tolist(),
             *remote.measured_force.tolist(),
             *world.contact_force().tolist(),
-            *remote.v_out.tolist(),
             float(self._endpoint.stats_out.sent_packets),
-            remote.hold_energy,
         ]
+        if isinstance(remote, WaveRemoteSide):
+            row += [*remote.v_out.tolist(), remote.hold_energy]
+        return row
 
     def finish(self, series: dict[str, np.ndarray]) -> None:
         """Make the robot's positions relative to ``MAP_ORIGIN``, in place."""
@@ -153,32 +174,39 @@ class WaveLocalHalf(HalfDefaults):
     endpoint: the local side's end of the link
     """
 
-    layout: ClassVar[dict[str, int]] = {
-        "operator_position": 3,
-        "operator_velocity": 3,
-        "hand_target": 3,
-        "hand_force": 3,
-        "display_force": 3,
-        "wave_forward": 3,
-        "sent_forward": 1,
-        "hold_energy_forward": 1,
-        "segment": 1,
-    }
+    layout: dict[str, int]
     """The recorded series and their widths; ``sent_forward`` is the packets sent so far,
-    ``hold_energy_forward`` the deadband's hold energy so far [J], ``segment`` the plan's
-    waypoint the operator is heading for."""
+    ``segment`` the plan's waypoint the operator is heading for; with ``coupling=wave`` also
+    ``wave_forward`` and ``hold_energy_forward``, the deadband's hold energy so far [J]."""
 
     def __init__(self, config: XuWaveConfig, endpoint: Endpoint) -> None:
         scene = config.scene
         self.device = HapticDevice(device_preset(config.device))
         plan = exploration_plan(config.press_force, scene.tool_radius, scene)
         self.operator = ContourOperator(config.operator, plan, TICK)
-        self.master = WaveMaster(
-            _impedance(config), POSITION_SCALE, config.force_scale, WaveFilter(config.wave_filter, TICK)
-        )
-        self.local = WaveLocalSide(self.device, endpoint, self.master, _deadband(config))
+        self.master: WaveMaster | None = None
+        self.local: WaveLocalSide | LocalSide
+        if config.coupling == "wave":
+            self.master = WaveMaster(
+                _impedance(config), POSITION_SCALE, config.force_scale, WaveFilter(config.wave_filter, TICK)
+            )
+            self.local = WaveLocalSide(self.device, endpoint, self.master, _deadband(config))
+        else:
+            hand = config.operator.hand_mass
+            self.local = position_local_side(position_params(config), self.device, endpoint, hand, TICK)
         self.hands = OperatorLoop(self.operator, self.local, config.operator.hand_mass)
         self._endpoint = endpoint
+        self.layout = {
+            "operator_position": 3,
+            "operator_velocity": 3,
+            "hand_target": 3,
+            "hand_force": 3,
+            "display_force": 3,
+            "sent_forward": 1,
+            "segment": 1,
+        }
+        if self.master is not None:
+            self.layout |= {"wave_forward": 3, "hold_energy_forward": 1}
 
     def schedule(self, scheduler: Scheduler) -> None:
         """Add "operator", "local" and "device" to ``scheduler``, at the haptic rate."""
@@ -187,14 +215,15 @@ class WaveLocalHalf(HalfDefaults):
     def row(self) -> list[float]:
         """This tick's values of :attr:`layout`."""
         device = self.device
-        return [
+        row = [
             *device.position.tolist(),
             *device.velocity.tolist(),
             *self.operator.target.tolist(),
             *self.hands.hand_force.tolist(),
             *device.force.tolist(),
-            *self.master.u_out.tolist(),
             float(self._endpoint.stats_out.sent_packets),
-            self.local.hold_energy,
             float(self.operator.segment),
         ]
+        if self.master is not None and isinstance(self.local, WaveLocalSide):
+            row += [*self.master.u_out.tolist(), self.local.hold_energy]
+        return row

@@ -81,10 +81,17 @@ def _final(values: np.ndarray) -> float:
     return float(values[-1]) if values.size else 0.0
 
 
+def _hold_energy(series: dict[str, np.ndarray], direction: str) -> dict[str, MetricValue]:
+    """The wave deadband's hold energy in ``direction`` [J], where the coupling has one
+    (``coupling=wave``)."""
+    name = f"hold_energy_{direction}"
+    return {f"deadband_energy_{direction}_J": _final(series[name])} if name in series else {}
+
+
 def wave_local_metrics(config: XuWaveConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
     """The operator's port: energy, stability (every series finite, and no more energy
     generated than the config's tolerance), the largest displayed force, and the forward
-    deadband's hold energy. Adds the series ``operator_energy`` [J],
+    wave deadband's hold energy (:func:`_hold_energy`). Adds the series ``operator_energy`` [J],
     ``device_position_scaled`` [m] and ``packet_rate_forward`` [1/s]."""
     energy = port_energy(series["hand_force"], series["operator_velocity"], TICK)
     series["operator_energy"] = energy
@@ -97,13 +104,13 @@ def wave_local_metrics(config: XuWaveConfig, series: dict[str, np.ndarray]) -> d
         "energy_generated_J": generated,
         "operator_energy_J": _final(energy),
         "max_operator_force_N": float(np.max(np.linalg.norm(series["display_force"], axis=1), initial=0.0)),
-        "deadband_energy_forward_J": _final(series["hold_energy_forward"]),
+        **_hold_energy(series, "forward"),
     }
 
 
 def wave_remote_metrics(config: XuWaveConfig, series: dict[str, np.ndarray]) -> dict[str, MetricValue]:
     """The contact and the backward packets: the true contact force, the contact time, the
-    backward packet rate in contact and the backward deadband's hold energy. Adds the
+    backward packet rate in contact and the backward wave deadband's hold energy. Adds the
     series ``packet_rate_backward`` [1/s]."""
     series["packet_rate_backward"] = _per_second(series["sent_backward"])
     in_contact = _in_contact(config, series)
@@ -115,7 +122,7 @@ def wave_remote_metrics(config: XuWaveConfig, series: dict[str, np.ndarray]) -> 
         "mean_contact_force_N": float(truth[in_contact].mean()) if in_contact.any() else 0.0,
         "contact_time_s": contact_s,
         "packet_rate_contact_hz": float(sent[in_contact].sum() / contact_s) if contact_s else 0.0,
-        "deadband_energy_backward_J": _final(series["hold_energy_backward"]),
+        **_hold_energy(series, "backward"),
     }
 
 
@@ -157,30 +164,56 @@ def xu_wave_result(
 ) -> RunResult:
     """The :class:`RunResult` of ``xu_wave`` for the series recorded (both halves', or one
     half's: the units, figures and MCAP topics are narrowed to the series present)."""
+    handle = "handle (operator's device), scaled"
+    command = "robot command"
+    robot = "robot tool"
+    felt = ("displayed on the handle", "robot's force sensor", "surface on the robot tool (true)")
     figures = (
         FigureSpec(
             "position",
             "Scaled device, robot command and robot position (robot minus MAP_ORIGIN)",
             (
-                Panel(("device_position_scaled[0]", "robot_command[0]", "robot_position[0]"), "x, along [m]"),
-                Panel(("device_position_scaled[2]", "robot_command[2]", "robot_position[2]"), "z, up [m]"),
+                Panel(
+                    ("device_position_scaled[0]", "robot_command[0]", "robot_position[0]"),
+                    "x, along the path [m]",
+                    (handle, command, robot),
+                ),
+                Panel(
+                    ("device_position_scaled[2]", "robot_command[2]", "robot_position[2]"),
+                    "z, up [m]",
+                    (handle, command, robot),
+                ),
             ),
         ),
         FigureSpec(
             "force",
             "Displayed, measured and true contact force",
             (
-                Panel(("display_force[2]", "measured_force[2]", "contact_force[2]"), "force z [N]"),
-                Panel(("display_force[0]", "measured_force[0]", "contact_force[0]"), "force x [N]"),
+                Panel(("display_force[2]", "measured_force[2]", "contact_force[2]"), "force z, up [N]", felt),
+                Panel(
+                    ("display_force[0]", "measured_force[0]", "contact_force[0]"), "force x, along [N]", felt
+                ),
             ),
         ),
         FigureSpec(
             "packet_rate",
             "Packets sent per second (1 s bins)",
-            (Panel(("packet_rate_forward", "packet_rate_backward"), "packet rate [1/s]"),),
+            (
+                Panel(
+                    ("packet_rate_forward", "packet_rate_backward"),
+                    "packet rate [1/s]",
+                    ("forward (operator to robot)", "backward (robot to operator)"),
+                ),
+            ),
         ),
         FigureSpec(
-            "energy", "Energy at the operator's port", (Panel(("operator_energy",), "energy in [J]"),)
+            "energy",
+            "Energy at the operator's port",
+            (
+                Panel(
+                    ("operator_energy",), "energy into the port [J]", ("from the hand (below 0: generated)",)
+                ),
+            ),
         ),
     )
     topics = {

@@ -98,7 +98,7 @@ _LAST_ACCEL_PEAK = 0.5 + math.sqrt(3.0) / 6.0  # τ of the deceleration peak
 @dataclass(frozen=True)
 class DeviceMapping:
     """The operator's map between device and robot: ``robot = origin + scale · device`` in
-    x, y (as :class:`lagless.systems.direct.remote.RemoteSide` maps commands), device z at ``height``.
+    x, y (as :class:`lagless.remote.RemoteSide` maps commands), device z at ``height``.
 
     Default scale 2: the Omni's workspace (±8 × ±6 cm) against the robot stage's
     (±19 × ±13.3 cm, the PHANToM Premium 1.5A's) is 2.2 to 2.4; 2 keeps a margin.

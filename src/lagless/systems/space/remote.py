@@ -1,6 +1,6 @@
 """The remote side of the space paper's test-bed: the robot next to the free-floating pod.
 
-Like :mod:`lagless.systems.direct.remote`, it runs in two steps around each physics step:
+Like :mod:`lagless.remote`, it runs in two steps around each physics step:
 
 * :meth:`PodRemoteSide.control`, before it: take the newest operator command, make it the
   position servo's target (the robot is position-controlled in world coordinates, Sec.

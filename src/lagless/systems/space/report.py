@@ -185,40 +185,64 @@ def model_share(series: list[dict[str, np.ndarray]]) -> dict[str, float]:
     return {"propagated": float((known & ~local).sum() / n), "local": float((known & local).sum() / n)}
 
 
+_POD_TRUE = "pod, true (robot site)"
+_SHOWN = "pod as shown to the operator"
+_ROBOT = "remote robot (gripper)"
+
+
 def _figures(what: str) -> tuple[FigureSpec | XYFigure, ...]:
+    later = f"{_SHOWN}, one forward delay later"
+    pods = (_POD_TRUE, later, "pod, delayed measurement", _ROBOT)
+    robots = ("haptic device handle (device frame)", "virtual robot (operator's side)", _ROBOT)
     return (
         FigureSpec(
             "prediction",
             f"Remote and shown pod (shown: one forward delay later), {what}",
             (
                 Panel(
-                    ("pod_true[0]", "pod_shown_aligned[0]", "pod_delayed[0]", "robot_position[0]"), "x [m]"
+                    ("pod_true[0]", "pod_shown_aligned[0]", "pod_delayed[0]", "robot_position[0]"),
+                    "x, world frame [m]",
+                    pods,
                 ),
                 Panel(
-                    ("pod_true[1]", "pod_shown_aligned[1]", "pod_delayed[1]", "robot_position[1]"), "y [m]"
+                    ("pod_true[1]", "pod_shown_aligned[1]", "pod_delayed[1]", "robot_position[1]"),
+                    "y, world frame [m]",
+                    pods,
                 ),
-                Panel(("local_active",), "local model in use"),
+                Panel(("local_active",), "local model in use (1 = yes)", ("local contact model in use",)),
             ),
         ),
         FigureSpec(
             "robot",
             f"Device, virtual and remote robot (Fig. 7), {what}",
             (
-                Panel(("device_position[0]", "virtual_robot[0]", "robot_position[0]"), "x [m]"),
-                Panel(("device_position[1]", "virtual_robot[1]", "robot_position[1]"), "y [m]"),
-                Panel(("display_force[0]", "display_force[1]", "local_contact_force[1]"), "force [N]"),
+                Panel(
+                    ("device_position[0]", "virtual_robot[0]", "robot_position[0]"), "x position [m]", robots
+                ),
+                Panel(
+                    ("device_position[1]", "virtual_robot[1]", "robot_position[1]"), "y position [m]", robots
+                ),
+                Panel(
+                    ("display_force[0]", "display_force[1]", "local_contact_force[1]"),
+                    "force [N]",
+                    (
+                        "on the handle, x",
+                        "on the handle, y",
+                        "local contact model on the virtual robot, y",
+                    ),
+                ),
             ),
         ),
         XYFigure(
             "paths",
-            f"Pod and gripper paths on the test-bed, {what}",
+            f"Pod and gripper paths on the test-bed, seen from above, {what}",
             (
-                ("pod (true)", "pod_true[0]", "pod_true[1]"),
-                ("pod (shown model)", "pod_shown[0]", "pod_shown[1]"),
-                ("robot", "robot_position[0]", "robot_position[1]"),
+                (_POD_TRUE, "pod_true[0]", "pod_true[1]"),
+                (_SHOWN, "pod_shown[0]", "pod_shown[1]"),
+                (_ROBOT, "robot_position[0]", "robot_position[1]"),
             ),
-            "x [m]",
-            "y [m]",
+            "x, world frame [m]",
+            "y, world frame [m]",
         ),
     )
 

@@ -1,4 +1,6 @@
-"""The sides of ``direct``'s couplings beyond plain position-force (``--set coupling=NAME``).
+"""The sides of the position-forward couplings beyond plain position-force, for any system
+whose robot tracks the operator's position (:class:`~lagless.remote.RemoteSide`): ``direct``'s
+wall and the point-cloud system's book and plank (``xu_wave --set coupling=NAME``).
 
 * ``deadband``: position-force with the perceptual deadband of Hinterseer, Hirche,
   Chaudhuri, Steinbach and Buss (IEEE Trans. Signal Processing 56(2), 2008) in both
@@ -15,65 +17,45 @@
   :class:`TwoPortFeedback` and :class:`TwoPortLocalSide` (the operator's port),
   :class:`TwoPortRemoteSide` (the robot's port).
 
-Wave variables (``wave``) use the shared sides of :mod:`lagless.couplings.wave_sides`, and
-model mediation (``mmt``) those of :mod:`lagless.systems.direct.wall_model`.
+Wave variables use the sides of :mod:`lagless.couplings.wave_sides`, the one-port controller
+:class:`~lagless.couplings.tdpa.PassiveFeedback` on a plain :class:`~lagless.local.LocalSide`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from lagless.clock import Rate
 from lagless.codecs.deadband import DeadbandCoder, deadband_exceeded
 from lagless.config import check, param
+from lagless.control import CartesianController
+from lagless.couplings.tdpa import PassiveFeedback, TdpaParams
 from lagless.couplings.tdpa2 import MasterPC, SlavePC, TwoPortParams
-from lagless.couplings.wave_sides import WAVE_FORCES
 from lagless.link import Endpoint
 from lagless.local import DirectFeedback, LocalSide, released
 from lagless.messages import EnergyReport, Message, NewestOnly, Packet
 from lagless.operators import HapticDevice
-from lagless.systems.direct.remote import RemoteSide
+from lagless.remote import RemoteSide
+from lagless.sensors import Encoders, ForceSensor
+from lagless.world import World
 
 __all__ = [
+    "POSITION_COUPLINGS",
     "CommandDeadband",
     "DeadbandLocalSide",
     "DeadbandParams",
     "DeadbandRemoteSide",
-    "DirectWaveParams",
+    "PositionCouplingParams",
     "TwoPortFeedback",
     "TwoPortLocalSide",
     "TwoPortRemoteSide",
+    "position_local_side",
+    "position_robot_side",
 ]
-
-
-@dataclass(frozen=True)
-class DirectWaveParams:
-    """Wave variables on ``direct`` (:mod:`lagless.couplings.wave`, Niemeyer and Slotine)."""
-
-    impedance: float = param(
-        20.0,
-        "N·s/m",
-        "wave impedance b (a channel of one-way delay T feels like a spring b/T)",
-        low=0.01,
-        high=1e4,
-    )
-    matching: bool = param(True, "-", "a damper b in parallel at the robot's port (no reflected waves)")
-    wave_filter: float = param(
-        0.0, "Hz", "cutoff of the low-pass filter of each received wave (0: none)", low=0.0, high=500.0
-    )
-    wave_force: str = param(
-        "controller",
-        "-",
-        "force of the robot's port: its PD controller's or its sensor's",
-        choices=WAVE_FORCES,
-    )
-
-    def __post_init__(self) -> None:
-        check(self)
 
 
 @dataclass(frozen=True)
@@ -223,11 +205,18 @@ class TwoPortRemoteSide(RemoteSide):
     correction's integral (the drift), and the port's input energy is reported at
     ``report_rate``.
 
-    site: the arguments of a plain :class:`RemoteSide`; period: the tick [s].
+    site: the arguments of a plain :class:`RemoteSide`; period: the tick [s];
+    energy_scale: the operator's port's energy per joule at the robot's port [-],
+    ``force_scale / position_scale``: a robot that moves ``s`` times the handle under the
+    same force does ``s`` times the work, so each side's reports are converted into the
+    other's frame before eq. (W) compares them (1 without scaling).
     """
 
-    def __init__(self, *site: Any, period: float, params: TwoPortParams) -> None:
+    def __init__(self, *site: Any, period: float, params: TwoPortParams, energy_scale: float = 1.0) -> None:
         super().__init__(*site)
+        if not (math.isfinite(energy_scale) and energy_scale > 0.0):
+            raise ValueError(f"energy_scale must be a positive number, got {energy_scale!r}")
+        self.energy_scale = energy_scale
         self.slave = SlavePC(period, params)
         self.report_rate = Rate.from_hz(params.report_rate)
         self.period = period
@@ -249,7 +238,7 @@ class TwoPortRemoteSide(RemoteSide):
     def on_packet(self, packet: Packet) -> None:
         msg = self._reports.take(packet)
         if msg is not None:
-            self.slave.supply = max(self.slave.supply, msg.energy)
+            self.slave.supply = max(self.slave.supply, msg.energy / self.energy_scale)
         else:
             super().on_packet(packet)
 
@@ -279,4 +268,90 @@ class TwoPortRemoteSide(RemoteSide):
         report when it is due."""
         super().sense(tick, t)
         if tick % self.report_rate.period == 0:
-            self.endpoint.send(EnergyReport(self.slave.flow.into), t + self.world.timestep)
+            self.endpoint.send(
+                EnergyReport(self.energy_scale * self.slave.flow.into), t + self.world.timestep
+            )
+
+
+POSITION_COUPLINGS = ("direct", "tdpa1", "tdpa2", "deadband")
+"""The couplings whose robot tracks the handle's position, built by :func:`position_robot_side`
+and :func:`position_local_side`."""
+
+
+class PositionCouplingParams(NamedTuple):
+    """What the position-forward couplings need from a scenario's config.
+
+    coupling: one of :data:`POSITION_COUPLINGS`; force_scale: displayed force per measured
+    force [-]; command_rate, state_rate: the commands' and the states' rates [Hz];
+    tdpa, tdpa2, deadband: each coupling's parameters; energy_scale: the operator's port's
+    energy per joule at the robot's port [-] (see :class:`TwoPortRemoteSide`).
+    """
+
+    coupling: str
+    force_scale: float
+    command_rate: float
+    state_rate: float
+    tdpa: TdpaParams
+    tdpa2: TwoPortParams
+    deadband: DeadbandParams
+    energy_scale: float = 1.0
+
+    @classmethod
+    def of(cls, config: Any, energy_scale: float = 1.0) -> PositionCouplingParams:
+        """The fields of the same names from a scenario's ``config``."""
+        return cls(
+            config.coupling,
+            config.force_scale,
+            config.command_rate,
+            config.state_rate,
+            config.tdpa,
+            config.tdpa2,
+            config.deadband,
+            energy_scale,
+        )
+
+
+def position_robot_side(
+    params: PositionCouplingParams,
+    world: World,
+    endpoint: Endpoint,
+    controller: CartesianController,
+    force_sensor: ForceSensor,
+    encoders: Encoders,
+    *,
+    period: float,
+    home: np.ndarray,
+    position_scale: float = 1.0,
+) -> RemoteSide:
+    """The robot site of ``params.coupling``, with a plain :class:`RemoteSide`'s parts (its
+    state rate from ``params``); ``period`` is the tick [s]. ``direct`` and ``tdpa1`` share the
+    plain site (the one-port controller is all at the operator's side)."""
+    site = (world, endpoint, controller, force_sensor, encoders, Rate.from_hz(params.state_rate), home)
+    if params.coupling == "tdpa2":
+        return TwoPortRemoteSide(
+            *site, position_scale, period=period, params=params.tdpa2, energy_scale=params.energy_scale
+        )
+    if params.coupling == "deadband":
+        band = params.deadband
+        return DeadbandRemoteSide(*site, position_scale, coder=DeadbandCoder(band.weber, band.force_floor))
+    return RemoteSide(*site, position_scale)
+
+
+def position_local_side(
+    params: PositionCouplingParams, device: HapticDevice, endpoint: Endpoint, hand_mass: float, period: float
+) -> LocalSide:
+    """The operator's side of ``params.coupling`` on ``device``: ``hand_mass`` [kg] is the
+    hand's share of the moving mass at the handle (for the passivity controllers' bound),
+    ``period`` the haptic tick [s]."""
+    moving = device.params.mass + hand_mass
+    peak = device.params.max_force
+    commands = Rate.from_hz(params.command_rate)
+    if params.coupling == "tdpa1":
+        feedback = PassiveFeedback(DirectFeedback(params.force_scale), period, params.tdpa, peak, moving)
+        return LocalSide(device, endpoint, feedback, commands)
+    if params.coupling == "tdpa2":
+        two_port = TwoPortFeedback(params.force_scale, period, moving, peak, params.tdpa2)
+        return TwoPortLocalSide(device, endpoint, two_port, commands, Rate.from_hz(params.tdpa2.report_rate))
+    if params.coupling == "deadband":
+        return DeadbandLocalSide(device, endpoint, params.deadband, params.force_scale)
+    return LocalSide(device, endpoint, DirectFeedback(params.force_scale), commands)

@@ -8,7 +8,9 @@ Read this file second. A remote side runs in steps around each physics step:
   force/torque sensor) and send them back at the state rate.
 
 :class:`RemoteSide` is the robot site of direct teleoperation: a Cartesian stage tracks the
-operator's position. It touches the world only through its sensors and actuators.
+operator's position. It touches the world only through its sensors and actuators. ``direct``
+uses it, and so do the position-forward couplings of any system
+(:mod:`lagless.couplings.position_sides`).
 """
 
 from __future__ import annotations
@@ -65,6 +67,10 @@ class RemoteSide:
         self.target_velocity: tuple[float, ...] = (0.0, 0.0, 0.0)
         self.position, self.velocity = encoders.read()
         self.measured_force = np.zeros(3)
+
+    def commanded(self) -> np.ndarray:
+        """The position the robot is driven to now [m], world frame."""
+        return np.array(self.target_position)
 
     def calibrate(self) -> None:
         """Tare the force sensor; call it with the robot at rest in free space."""
