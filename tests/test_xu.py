@@ -33,6 +33,29 @@ def test_the_two_objects_are_told_apart(run):
     assert mu["book_mean"] < mu["plank_mean"]
 
 
+def test_the_difference_between_the_objects_is_significant_as_in_the_paper(run):
+    """Sec. V-B: t-test and rank-sum p < 0.01 for k and for µ, book against plank; here
+    also on samples 0.1 s apart (the ticks' estimates are correlated)."""
+    for kind in ("stiffness_difference_tests", "friction_difference_tests"):
+        tests = run.metrics[kind]
+        for name in ("t_test_p", "rank_sum_p", "t_test_p_thinned", "rank_sum_p_thinned"):
+            assert 0.0 <= tests[name] < 0.01, (kind, name)
+
+
+def test_the_difference_tests_find_no_difference_where_there_is_none():
+    from lagless.systems.pointcloud.report import THINNED, difference_tests
+
+    rng = np.random.default_rng(4)
+    same = difference_tests({"book": rng.normal(1000.0, 50.0, 4000), "plank": rng.normal(1000.0, 50.0, 4000)})
+    assert same["t_test_p"] > 0.01 and same["rank_sum_p"] > 0.01
+    apart = difference_tests({"book": rng.normal(1400.0, 50.0, 400), "plank": rng.normal(870.0, 50.0, 400)})
+    assert apart["t_test_p"] < 1e-6 and apart["rank_sum_p"] < 1e-6
+    short = difference_tests({"book": rng.normal(size=THINNED), "plank": rng.normal(size=5 * THINNED)})
+    assert "t_test_p" in short and "t_test_p_thinned" not in short  # one book sample 0.1 s apart
+    assert difference_tests({"book": np.zeros(1), "plank": np.zeros(9)}) == {}
+    assert difference_tests({"book": np.ones(50), "plank": np.ones(50)}) == {}  # neither varies
+
+
 def test_the_estimates_lie_within_15_percent_of_the_truth(run):
     # Table II's quantities against the simulated world's own k and µ (estimated from the
     # remote side's sensors and its copy of the cloud only)
@@ -114,7 +137,16 @@ def test_reproduce_writes_the_figures_and_the_paper_table(tmp_path):
 
     summary = reproduce_xu(tmp_path, overrides=["duration=2", "wave_comparison=false"])
     text = summary.read_text()
-    for row in ("Table II", "Table III", "Table IV", "Fig. 14", "1410 ± 140", "103 /s", "245 /s"):
+    for row in (
+        "Table II",
+        "Table III",
+        "Table IV",
+        "Fig. 14",
+        "1410 ± 140",
+        "103 /s",
+        "245 /s",
+        "rank-sum p",
+    ):
         assert row in text, row
     for name in XU_FIGURES:
         assert (tmp_path / name).stat().st_size > 1000

@@ -54,6 +54,30 @@ def _stats(values: dict[str, np.ndarray], truths: dict[str, float]) -> dict[str,
     return out
 
 
+THINNED = 100
+"""Ticks between the samples of the thinned significance tests (0.1 s): the estimates are
+correlated from tick to tick, so the tests over every tick overstate the evidence."""
+
+
+def difference_tests(values: dict[str, np.ndarray]) -> dict[str, float]:
+    """Whether the book's and the plank's estimates differ (Sec. V-B: t-test and rank-sum,
+    p < 0.01 for both k and µ): Welch's t-test and the Wilcoxon rank-sum test of the book's
+    samples against the plank's, the p-value of each over every tick (``t_test_p``,
+    ``rank_sum_p``, as the paper's samples) and over samples 0.1 s apart (``_thinned``);
+    left out where an object has fewer than two samples, or neither varies (no test is
+    defined)."""
+    from scipy import stats
+
+    out: dict[str, float] = {}
+    for suffix, step in (("", 1), ("_thinned", THINNED)):
+        book, plank = values["book"][::step], values["plank"][::step]
+        spread = book.size >= 2 and plank.size >= 2 and bool(np.ptp(book) > 0 or np.ptp(plank) > 0)
+        if spread:
+            out[f"t_test_p{suffix}"] = float(stats.ttest_ind(book, plank, equal_var=False).pvalue)
+            out[f"rank_sum_p{suffix}"] = float(stats.ranksums(book, plank).pvalue)
+    return out
+
+
 def stable_model_mask(
     contact: np.ndarray,
     rendered: tuple[np.ndarray, np.ndarray],
@@ -107,7 +131,8 @@ def _last_count(values: np.ndarray) -> int:
 
 
 def xu_remote_metrics(config: XuConfig, series: Series) -> dict[str, MetricValue]:
-    """The robot site: the k and µ estimates per object (Table II), the backward packet
+    """The robot site: the k and µ estimates per object (Table II) and whether they differ
+    between the objects (:func:`difference_tests`), the backward packet
     rate in contact (Fig. 14; adds the series ``backward_packet_rate`` [1/s]) and the
     geometry stream's sizes."""
     true_force = np.linalg.norm(series["contact_force"], axis=1)
@@ -118,14 +143,12 @@ def xu_remote_metrics(config: XuConfig, series: Series) -> dict[str, MetricValue
     mu = series["estimated_mu"].ravel()
     k_ok = series["k_valid"].ravel() > 0.5
     mu_ok = series["mu_valid"].ravel() > 0.5
+    k_samples = {o: k[masks[o] & k_ok] for o in OBJECTS}
+    mu_samples = {o: mu[masks[o] & mu_ok] for o in OBJECTS}
     stiffness = _stats(
-        {o: k[masks[o] & k_ok] for o in OBJECTS},
-        {"book": config.scene.book_stiffness, "plank": config.scene.plank_stiffness},
+        k_samples, {"book": config.scene.book_stiffness, "plank": config.scene.plank_stiffness}
     )
-    friction = _stats(
-        {o: mu[masks[o] & mu_ok] for o in OBJECTS},
-        {"book": config.scene.book_friction, "plank": config.scene.plank_friction},
-    )
+    friction = _stats(mu_samples, {"book": config.scene.book_friction, "plank": config.scene.plank_friction})
     # Backward packets while the slave is in contact (t1..t5 of Fig. 14).
     sent = series["backward_packets"].ravel()
     per_tick = np.diff(sent, prepend=sent[:1])
@@ -142,6 +165,8 @@ def xu_remote_metrics(config: XuConfig, series: Series) -> dict[str, MetricValue
     return {
         "stiffness_estimates": stiffness,
         "friction_estimates": friction,
+        "stiffness_difference_tests": difference_tests(k_samples),
+        "friction_difference_tests": difference_tests(mu_samples),
         "packet_rate_contact_hz": contact_rate,
         "packet_rate_contact_baseline_hz": 1.0 / TICK,
         "property_updates": _last_count(series["property_updates"]),

@@ -89,6 +89,13 @@ def _num(value: object) -> str:
     return f"{value:.4g}" if abs(value) < 1e5 else f"{value:.3e}"
 
 
+def _p(value: object) -> str:
+    """A p-value as a table shows it (one below the smallest double as such)."""
+    if not isinstance(value, float):
+        return "n/a"
+    return "< 1e-300" if value < 1e-300 else f"{value:.2g}"
+
+
 def _row(name: str, paper: str, measured: str) -> str:
     return f"| {name} | {paper} | {measured} |"
 
@@ -113,6 +120,18 @@ def _summary(run: RunResult, codec_ms: tuple[float, float, float, str], maps: st
         mean_text, std_text = _num(got.get(f"{obj}_mean")), _num(got.get(f"{obj}_std"))
         measured = f"{mean_text} ± {std_text} (true {_num(got.get(f'{obj}_true'))})"
         lines.append(_row(label, f"{mean:g} ± {std:g}", measured))
+    for metric, symbol in (("stiffness_difference_tests", "k"), ("friction_difference_tests", "µ")):
+        tests = m.get(metric)
+        got = tests if isinstance(tests, dict) else {}
+        lines.append(
+            _row(
+                f"{symbol} differs between book and plank (Sec. V-B): t-test p, rank-sum p",
+                "< 0.01, < 0.01",
+                f"{_p(got.get('t_test_p'))}, {_p(got.get('rank_sum_p'))} over every tick; "
+                f"{_p(got.get('t_test_p_thinned'))}, {_p(got.get('rank_sum_p_thinned'))} "
+                "over samples 0.1 s apart",
+            )
+        )
     mean_b, max_b, min_b = _TABLE_III_BYTES
     lines.append(
         _row(
