@@ -95,10 +95,9 @@ def test_every_claim_holds_on_metrics_that_bear_it_out() -> None:
         (3, {}, {"n_source_sequence": "force>trajectory>vision"}),
         (3, {}, {"n_source_sequence": "force>history>vision"}),
         (3, {}, {"n_source_sequence": ""}),
-        # 5: unstable, the curvature not rendered, or not at the paper's delay
+        # 5: unstable, or the curvature not rendered (at whatever delay: the paper states none)
         (4, {}, {"stable": False}),
         (4, {}, {"normal_rms_error_deg": 14.0}),
-        (4, {}, {"mean_latency_forward_s": 0.1, "mean_latency_backward_s": 0.1}),
         # 6: felt only after the slave touched, or felt a plane the camera did not place
         (5, {}, {FELT_LEAD_KEY: 0.0, FELT_VISION_KEY: 0.0}),
         (5, {}, {FELT_VISION_KEY: 0.2}),

@@ -34,9 +34,6 @@ FELT_VISION_KEY = "felt_before_contact_p_vision_share"
 _ANGLE_LIMIT_DEG = 10.0  # "agrees with the truth" / "reflects the curvature": RMS error below this [°]
 
 
-_PAPER_ROUND_TRIP_S = 1.0  # the delay of the paper's bilateral experiment [s]
-
-
 def _number(metrics: Mapping[str, Any], key: str) -> float | None:
     value = metrics.get(key)
     if value is None or isinstance(value, bool) or not isinstance(value, int | float):
@@ -151,13 +148,14 @@ def willaert_claims(
     if penetration is not None:
         parts.append(f"max model penetration {penetration * 1000:.3g} mm")
     loop: bool | None = None
-    if isinstance(stable, bool) and normal is not None and round_trip is not None:
-        loop = stable and normal < _ANGLE_LIMIT_DEG and round_trip >= 0.95 * _PAPER_ROUND_TRIP_S
+    if isinstance(stable, bool) and normal is not None:
+        loop = stable and normal < _ANGLE_LIMIT_DEG
     claims.append(
         Claim(
             "Fig. 4",
-            f"At {_PAPER_ROUND_TRIP_S:g} s round-trip delay the model-mediated loop stays stable and "
-            f"renders the curvature (normal below {_ANGLE_LIMIT_DEG:g}° RMS)",
+            "The model-mediated loop stays stable and renders the curvature (normal below "
+            f"{_ANGLE_LIMIT_DEG:g}° RMS); the paper states no delay: the round trip is the run's "
+            "(`willaert_bilateral` defaults to 1 s, lagless's choice)",
             "; ".join(parts),
             loop,
         )

@@ -6,7 +6,8 @@ vision-augmented multi-DOF MMT paper).
   along the surface, with no force feedback; the remote side runs the plane estimator,
   and the run records the normal angle from the force, camera and trajectory sources
   against the true surface normal.
-* ``willaert_bilateral`` (Fig. 4): model-mediated teleoperation at 1 s round-trip delay.
+* ``willaert_bilateral`` (Fig. 4): model-mediated teleoperation, by default at a 1 s round trip
+  (the paper states no delay for it: the 1 s is ours).
   The operator touches the surface on its side badly seen by the camera, then moves to
   its centre, where the camera sees it well, and slides along it and back. The local side
   renders the plane model with a proxy; the remote side executes the task with the
@@ -175,8 +176,9 @@ class WillaertEstimator(_Willaert):
 
 
 class WillaertBilateral(_Willaert):
-    """Model-mediated teleoperation over a curved surface at 1 s delay (Fig. 4)."""
+    """Model-mediated teleoperation over a curved surface (Fig. 4), by default at 1 s delay
+    (the paper states none)."""
 
     name = "willaert_bilateral"
-    description = "planar model-mediated teleoperation from five information sources, 1 s delay (Fig. 4)"
+    description = "planar model-mediated teleoperation from five information sources (Fig. 4), at 1 s delay"
     bilateral = True
