@@ -28,10 +28,11 @@ from lagless.report.reproduce import ProgressFactory
 from lagless.results import RunResult
 from lagless.scenarios import get_scenario
 from lagless.sweep import SweepSpec, run_sweep
+from lagless.sweep.stats import Interval, wilson_interval
 from lagless.sweep.table import read_table
 from lagless.systems.space.contact import CASES
 
-__all__ = ["SPACE_FIGURES", "TABLE_I", "reproduce_space"]
+__all__ = ["LONG_DELAYS", "SPACE_FIGURES", "TABLE_I", "plot_long_delays", "reproduce_space"]
 
 TABLE_I: dict[tuple[str, float], tuple[int, int, int]] = {
     ("none", 0.0): (5, 0, 2),
@@ -45,6 +46,10 @@ TABLE_I: dict[tuple[str, float], tuple[int, int, int]] = {
     ("full", 2.0): (5, 0, 3),
 }
 """Table I of the paper: (display mode, round-trip delay [s]) → (catches, misses, hits)."""
+
+LONG_DELAYS = (3.0, 5.0, 7.0, 10.0)
+"""Round trips beyond the paper's [s] at which full prediction is tried too (an Earth-Moon
+round trip is about 2.6 s, ETS-VII's was about 7 s)."""
 
 _PAPER_RMSE = {
     0.5: (0.0074, 0.0111),
@@ -64,6 +69,7 @@ SPACE_FIGURES = (
     "fig6_stop_push.png",
     "fig7_side_push.png",
     "fig7_robot.png",
+    "long_delay_catch_rate.png",
 )
 """The figures :func:`reproduce_space` writes at the top of its output folder."""
 
@@ -84,9 +90,14 @@ def _cell_rmse_text(cell: dict[str, Any], name: str) -> str:
 
 
 def _trend(catching: dict[tuple[str, float], dict[str, Any]]) -> tuple[bool, bool]:
-    """Whether the full prediction caught in every trial at every delay, and whether the other
-    modes catch no more at a longer delay than at a shorter one (and fewer at the longest)."""
-    full = all(int(r["catches"]) == int(r["trials"]) for (mode, _), r in catching.items() if mode == "full")
+    """Whether the full prediction caught in every trial at every delay of Table I, and whether
+    the other modes catch no more at a longer delay than at a shorter one (and fewer at the
+    longest)."""
+    full = all(
+        int(r["catches"]) == int(r["trials"])
+        for cell, r in catching.items()
+        if cell[0] == "full" and cell in TABLE_I
+    )
     degrade = True
     for mode in ("none", "robot_only"):
         delays = sorted(d for (m, d) in catching if m == mode)
@@ -100,6 +111,7 @@ def _summary(
     contact: dict[str, RunResult],
     seed: int,
     overrides: Sequence[str],
+    arrival: tuple[float, float],
 ) -> str:
     full, degrade = _trend(catching)
     lines = [
@@ -118,6 +130,8 @@ def _summary(
         "|---|---|---|---|",
     ]
     for (mode, delay), m in catching.items():
+        if (mode, delay) not in TABLE_I:
+            continue  # beyond the paper: its own section
         paper = TABLE_I.get((mode, delay))
         paper_text = "-" if paper is None else " / ".join(str(v) for v in paper)
         lines.append(
@@ -126,11 +140,13 @@ def _summary(
         )
     lines += [
         "",
-        f"- The full prediction catches in every trial at every delay: **{'yes' if full else 'no'}**.",
+        "- The full prediction catches in every trial at every delay of Table I: "
+        f"**{'yes' if full else 'no'}**.",
         "- Without the pod's prediction, catching degrades with the delay: "
         f"**{'yes' if degrade else 'no'}**.",
         "- Hits are first contacts that did not latch; as in the paper, such a trial was tried again.",
         "",
+        *_long_delay_lines(catching, arrival),
         "## Prediction error after convergence (RMSE x / y, cm)",
         "",
         "Measured: the mean over the trials of each trial's RMSE.",
@@ -173,12 +189,87 @@ def _summary(
         "- `fig5_prediction.png`: the remote and the predicted pod, 1 s round trip, full prediction (Fig. 5)",
         "- `fig6_push.png`, `fig6_stop_push.png`: the pod pushed from rest, stopped and pushed back (Fig. 6)",
         "- `fig7_side_push.png`, `fig7_robot.png`: the side push; device, virtual and remote robot (Fig. 7)",
+        "- `long_delay_catch_rate.png`: full prediction's catch rate from the paper's round trips to 10 s",
         "",
         "Every run's folder also holds its `metrics.json`, `run.mcap` and its other figures.",
         "Every catching trial's metrics are a row of `catching_sweep/results.csv`.",
         "",
     ]
     return "\n".join(lines)
+
+
+def _catch_rate(cell: dict[str, Any]) -> Interval:
+    """A cell's catches over its catches and misses, with the Wilson 95 % interval."""
+    catches, misses = int(cell["catches"]), int(cell["misses"])
+    return wilson_interval(catches, catches + misses)
+
+
+def _long_delay_lines(
+    catching: dict[tuple[str, float], dict[str, Any]], arrival: tuple[float, float]
+) -> list[str]:
+    """The summary's section on full prediction at every round trip, the paper's and beyond."""
+    early, late = arrival
+    lines = [
+        "## Beyond the paper: full prediction at long round trips",
+        "",
+        "| Delay [s] | Catches / misses / hits | Catch rate (Wilson 95 %) |",
+        "|---|---|---|",
+    ]
+    for (mode, delay), m in sorted(catching.items(), key=lambda item: item[0][1]):
+        if mode == "full":
+            rate = _catch_rate(m)
+            lines.append(
+                f"| {metric_text(delay)} | {m['catches']} / {m['misses']} / {m['hits']} | "
+                f"{rate.value:.2f} ({rate.low:.2f} to {rate.high:.2f}) |"
+            )
+    lines += [
+        "",
+        f"The pod meets the gripper {early:.1f} s to {late:.1f} s after its push (its travel over its",
+        "speed). The operator's side learns of the push half a round trip after it, and its first",
+        "command that knows of it reaches the robot a whole round trip after it: beyond that",
+        "window no prediction can help, and a catch is the pod's luck in coming to where the robot",
+        "waits. `long_delay_catch_rate.png` shows the rate against the round trip with the window.",
+        "",
+    ]
+    return lines
+
+
+def plot_long_delays(
+    catching: dict[tuple[str, float], dict[str, Any]], arrival: tuple[float, float], path: Path
+) -> Path:
+    """Full prediction's catch rate against the round trip [s], with Wilson 95 % intervals,
+    the paper's (Table I) beside it, and the band of round trips as long as the pod's travel
+    from the push to the gripper (``arrival``, earliest and latest [s])."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cells = sorted((delay, m) for (mode, delay), m in catching.items() if mode == "full")
+    fig, ax = plt.subplots(figsize=(8.0, 4.5))
+    ax.axvspan(*arrival, color="0.85", label="round trip as long as the pod's travel to the gripper")
+    delays = [delay for delay, _ in cells]
+    rates = [_catch_rate(m) for _, m in cells]
+    ax.errorbar(
+        delays,
+        [r.value for r in rates],
+        yerr=[[r.value - r.low for r in rates], [r.high - r.value for r in rates]],
+        marker="o",
+        capsize=3,
+        label="measured (Wilson 95 % interval)",
+    )
+    paper = sorted((d, c / (c + m)) for (mode, d), (c, m, _) in TABLE_I.items() if mode == "full")
+    ax.plot([d for d, _ in paper], [r for _, r in paper], "s", color="black", label="the paper (Table I)")
+    ax.set_xlabel("round-trip delay [s]")
+    ax.set_ylabel("catch rate, full prediction [-]")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize="small")
+    ax.set_title("Catching with full prediction, the paper's round trips and beyond")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def reproduce_space(
@@ -194,13 +285,14 @@ def reproduce_space(
     ``trials`` per cell of Table I, swept on ``workers`` local processes (default: one per CPU)."""
     out = Path(out)
     factory: ProgressFactory = on_progress_factory or (lambda _description: nullcontext(None))
+    cells_run = [*TABLE_I, *(("full", delay) for delay in LONG_DELAYS)]
     spec = SweepSpec(
         "catching",
         {
-            "mode": tuple(dict.fromkeys(m for m, _ in TABLE_I)),
-            "delay": tuple(dict.fromkeys(f"{d:g}" for _, d in TABLE_I)),
+            "mode": tuple(dict.fromkeys(m for m, _ in cells_run)),
+            "delay": tuple(dict.fromkeys(f"{d:g}" for _, d in cells_run)),
         },
-        tuple((mode, f"{delay:g}") for mode, delay in TABLE_I),
+        tuple((mode, f"{delay:g}") for mode, delay in cells_run),
         (*overrides, f"trials={trials}"),
         (seed,),
     )
@@ -226,6 +318,8 @@ def reproduce_space(
     shutil.copyfile(out / "contact_stop_push" / "prediction.png", out / "fig6_stop_push.png")
     shutil.copyfile(out / "contact_side_push" / "prediction.png", out / "fig7_side_push.png")
     shutil.copyfile(out / "contact_side_push" / "robot.png", out / "fig7_robot.png")
+    arrival = (shown.travel / shown.speed_max, shown.travel / shown.speed_min)
+    plot_long_delays(catching, arrival, out / "long_delay_catch_rate.png")
     summary = out / "summary.md"
-    summary.write_text(_summary(catching, contact, seed, overrides))
+    summary.write_text(_summary(catching, contact, seed, overrides, arrival))
     return summary
