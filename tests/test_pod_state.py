@@ -406,3 +406,20 @@ def test_ukf_with_sigma_points_propagated_together_equals_filterpys_loop(
     plain = run()
     assert np.isfinite(batched[-50:]).all()
     np.testing.assert_allclose(batched, plain, rtol=1e-9, atol=1e-12, equal_nan=True)
+
+
+def test_the_ukf_assumes_the_tracker_noise_the_cad_declares() -> None:
+    """``cad.tracker_noise`` scales the measurement noise the UKF assumes (the tracker's own is
+    unchanged): a filter tuned to ×0.5 or ×2 the truth, for the mismatch study."""
+    from lagless.config import apply_overrides
+    from lagless.scenarios import get_scenario
+    from lagless.systems.space.setup import make_estimator
+
+    catching = get_scenario("catching")
+    for factor in (0.5, 1.0, 2.0):
+        config = apply_overrides(catching.default_config(), ["estimator=ukf", f"cad.tracker_noise={factor}"])
+        setup = config.setup()
+        ukf = make_estimator("ukf", setup)
+        assert ukf.params.position_noise == pytest.approx(factor * setup.tracker.position_noise)
+        assert ukf.params.yaw_noise == pytest.approx(factor * setup.tracker.yaw_noise)
+        assert setup.tracker.position_noise == catching.default_config().setup().tracker.position_noise

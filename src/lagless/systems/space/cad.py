@@ -64,6 +64,9 @@ class CadMismatch:
     pod_size: float = param(1.0, "-", "declared hull length and width per true", low=0.5, high=2.0)
     stiffness: float = param(1.0, "-", "declared effector stiffness and damping per true", low=0.1, high=10.0)
     tilt: float = param(1.0, "-", "declared floor tilt per true tilt", low=-10.0, high=10.0)
+    tracker_noise: float = param(
+        1.0, "-", "tracker noise the UKF assumes per the tracker's true noise", low=0.1, high=10.0
+    )
 
     def __post_init__(self) -> None:
         check(self)

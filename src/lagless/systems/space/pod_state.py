@@ -306,11 +306,12 @@ class PodUKFParams:
         check(self)
 
     @classmethod
-    def for_tracker(cls, tracker: FiducialParams, **overrides: Any) -> PodUKFParams:
-        """The parameters with the measurement noise of ``tracker`` (and ``overrides``)."""
+    def for_tracker(cls, tracker: FiducialParams, noise_scale: float = 1.0, **overrides: Any) -> PodUKFParams:
+        """The parameters with the measurement noise of ``tracker`` times ``noise_scale`` (a
+        filter that assumes its tracker noisier or quieter than it is), and ``overrides``."""
         noise: dict[str, Any] = {
-            "position_noise": max(tracker.position_noise, 1e-6),
-            "yaw_noise": max(tracker.yaw_noise, 1e-6),
+            "position_noise": max(noise_scale * tracker.position_noise, 1e-6),
+            "yaw_noise": max(noise_scale * tracker.yaw_noise, 1e-6),
         }
         return dataclasses.replace(cls(), **{**noise, **overrides})
 

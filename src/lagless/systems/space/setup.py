@@ -180,5 +180,6 @@ def make_estimator(name: str, setup: TrialSetup) -> PodStateEstimator:
     if name == "butterworth":
         return ButterworthVelocity(setup.butterworth)
     if name == "ukf":
-        return PodUKF(setup.ukf if setup.ukf is not None else PodUKFParams.for_tracker(setup.tracker))
+        assumed = PodUKFParams.for_tracker(setup.tracker, setup.cad.tracker_noise)
+        return PodUKF(setup.ukf if setup.ukf is not None else assumed)
     raise ConfigError(f"unknown estimator {name!r}; estimators: {', '.join(ESTIMATORS)}")
