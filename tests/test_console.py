@@ -60,8 +60,11 @@ def _rig(scenario: str, settings: list[str], hand: ScriptedHand) -> tuple[Consol
 def test_a_person_drives_the_robot_and_letting_go_holds_it() -> None:
     hand = ScriptedHand()
     rig, scheduler = _rig("direct", [f"delay={DELAY}", "duration=3"], hand)
-    timing = scheduler.run(ticks_for(3.0))
-    s = {**rig.console_series(), **rig.result(timing).series}
+    try:
+        timing = scheduler.run(ticks_for(3.0))
+        s = {**rig.console_series(), **rig.result(timing).series}
+    finally:
+        rig.close()  # a rig left open keeps its sites' workers: they slowed later live tests
     t, robot = s["time"], s["robot_position"]
     assert (s["enabled"][t < RELEASE] == 1).all() and (s["enabled"][t >= RELEASE + TICK] == 0).all()
     # the robot starts to move one forward delay after the handle does, and gets there
@@ -119,9 +122,12 @@ def test_every_scenario_runs_in_a_console_and_its_page_objects_move() -> None:
 def test_a_saved_console_run_replays_bit_for_bit(tmp_path: Path) -> None:
     settings = [f"delay={DELAY}", "duration=3", "loss=0.05"]
     rig, scheduler = _rig("direct", settings, ScriptedHand())
-    timing = scheduler.run(ticks_for(1.5))
-    result = rig.result(timing)
-    folder = save_run(tmp_path / "run-1", rig, result, settings, timing.ticks)
+    try:
+        timing = scheduler.run(ticks_for(1.5))
+        result = rig.result(timing)
+        folder = save_run(tmp_path / "run-1", rig, result, settings, timing.ticks)
+    finally:
+        rig.close()
     done = replay(folder)
     assert done.same and done.compared > 20, done.differ
     # a changed input gives another run: the comparison can fail

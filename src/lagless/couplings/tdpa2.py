@@ -40,7 +40,12 @@ the slave's correction is at most ``max_correction`` [m/s] (0: unbounded); a for
 ``min_force`` gets no correction (the deficit is carried): a tiny deficit over the force
 sensor's noise would otherwise ask for a huge velocity correction (seen in ``direct``: the
 robot's command ran off 0.17 m in free space); a speed too small to dissipate with counts as
-rest at the master.
+rest at the master. The robot's port follows the received position at most at
+``max_command_speed`` [m/s] (:class:`~lagless.couplings.position_sides.TwoPortRemoteSide`): a
+position that jumps after an outage, followed in one tick, stretches the robot's servo by
+energy the port never observes (found by a property test: 0.01 J generated at the
+operator's port after a 0.3 s outage with no delay); there is no switch back, since the
+published scheme assumes a position and a velocity that agree.
 """
 
 from __future__ import annotations

@@ -3,10 +3,11 @@
 published damper beside its bounded default).
 
 Each run is ``direct``'s default (seed 0, 8 s: the scripted operator approaches, presses,
-holds and withdraws) with only ``coupling`` and ``delay`` set. The figure's rows are the
-delays; its columns the handle's depth beyond the wall face, the force the operator felt and
-the energy the operator's port generated (the observer's deficit, above zero only where the
-loop put out energy it never took in, so that a rising line is an unstable loop).
+holds and withdraws) with only ``coupling`` and ``delay`` set (and, for the published
+one-port controller, ``tdpa.stable_damper=false``). The figure's rows are the delays; its
+columns the handle's depth beyond the wall face, the force the operator felt and the energy
+the operator's port generated, the running maximum of ``−E(t)``: above zero only where the
+loop gave out energy it never took in, so that a rising line is an unstable loop.
 """
 
 from __future__ import annotations
