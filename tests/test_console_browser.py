@@ -272,9 +272,10 @@ def _apply(h: np.ndarray, point: np.ndarray) -> np.ndarray:
     return out[:2] / out[2]
 
 
-SEED = 1
-"""The trial the pointer path replays: one the simulated operator catches (seed 0's, since
-trials draw from streams of their own, is a hit)."""
+SEED = 3
+"""The trial the pointer path replays: one the simulated operator catches with a margin
+(since trials draw from streams of their own, seed 0's is a hit, and seed 1's catch was so
+narrow that the pointer's replay of it hit in a full test run)."""
 
 
 @pytest.mark.flaky(reruns=1)  # a pointer through software rendering on a shared machine
