@@ -272,6 +272,11 @@ class LocalSide:
         self.motor_force = self.shown(
             t, bool(packets), self.feedback.force(t, device.position, device.velocity)
         )
-        if tick % self.command_rate.period == 0:
+        if self.command_due(tick):
             command = self.feedback.command(device) if device.enabled else released(device)
             self.endpoint.send(command, t)
+
+    def command_due(self, tick: int) -> bool:
+        """Whether this tick sends a command: at the command rate (a coupling that codes its
+        commands, such as a deadband, decides otherwise)."""
+        return tick % self.command_rate.period == 0

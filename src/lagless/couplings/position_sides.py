@@ -36,10 +36,11 @@ from lagless.control import CartesianController
 from lagless.couplings.tdpa import PassiveFeedback, TdpaParams
 from lagless.couplings.tdpa2 import MasterPC, SlavePC, TwoPortParams
 from lagless.link import Endpoint
-from lagless.local import DirectFeedback, LocalSide, released
-from lagless.messages import EnergyReport, Message, NewestOnly, Packet
+from lagless.local import DirectFeedback, LocalSide
+from lagless.messages import EnergyReport, Message, NewestOnly, Packet, WaveForward
 from lagless.operators import HapticDevice
 from lagless.remote import RemoteSide
+from lagless.run import SideControl
 from lagless.sensors import Encoders, ForceSensor
 from lagless.world import World
 
@@ -53,6 +54,7 @@ __all__ = [
     "TwoPortFeedback",
     "TwoPortLocalSide",
     "TwoPortRemoteSide",
+    "coupling_control",
     "position_local_side",
     "position_robot_side",
 ]
@@ -111,19 +113,10 @@ class DeadbandLocalSide(LocalSide):
         super().__init__(device, endpoint, DirectFeedback(force_scale), Rate(1))
         self.deadband = CommandDeadband(params)
 
-    def step(self, tick: int, t: float) -> None:
-        """One haptic tick at ``t`` [s]."""
-        packets = self.endpoint.receive(t)
-        for packet in packets:
-            self.feedback.on_packet(packet)
+    def command_due(self, tick: int) -> bool:
+        """A released deadman's command every tick; otherwise only what leaves the deadband."""
         device = self.device
-        self.motor_force = self.shown(
-            t, bool(packets), self.feedback.force(t, device.position, device.velocity)
-        )
-        if not device.enabled:
-            self.endpoint.send(released(device), t)
-        elif self.deadband.update_inplace(device.position, device.velocity):
-            self.endpoint.send(self.feedback.command(device), t)
+        return not device.enabled or self.deadband.update_inplace(device.position, device.velocity)
 
 
 class DeadbandRemoteSide(RemoteSide):
@@ -355,3 +348,13 @@ def position_local_side(
     if params.coupling == "deadband":
         return DeadbandLocalSide(device, endpoint, params.deadband, params.force_scale)
     return LocalSide(device, endpoint, DirectFeedback(params.force_scale), commands)
+
+
+def coupling_control(coupling: str) -> SideControl:
+    """How the live safety layer guards a robot site of ``coupling`` (any system's): the wave
+    site keeps its own control step, each forward wave a command to hold the robot (a wave
+    carries no position); the two-port site keeps its own (its command carries the drift);
+    the others track the commanded position behind the layer."""
+    if coupling == "wave":
+        return SideControl(True, (WaveForward,))
+    return SideControl(coupling == "tdpa2")

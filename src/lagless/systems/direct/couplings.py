@@ -28,12 +28,16 @@ from lagless.clock import TICK, Rate
 from lagless.codecs.deadband import DeadbandCoder
 from lagless.config import check, param
 from lagless.control import CartesianController
-from lagless.couplings.position_sides import PositionCouplingParams, position_local_side, position_robot_side
+from lagless.couplings.position_sides import (
+    PositionCouplingParams,
+    coupling_control,
+    position_local_side,
+    position_robot_side,
+)
 from lagless.couplings.wave import WaveFilter
 from lagless.couplings.wave_sides import WAVE_FORCES, WaveLocalSide, WaveMaster, WaveRemoteSide
 from lagless.link import Endpoint
 from lagless.local import LocalSide
-from lagless.messages import WaveForward
 from lagless.operators import HapticDevice
 from lagless.remote import RemoteSide
 from lagless.run import SideControl
@@ -85,11 +89,9 @@ def _outward(config: DirectConfig) -> tuple[float, float, float]:
 
 
 def side_control(config: DirectConfig) -> SideControl:
-    """How the live safety layer guards the robot site: the wave and two-port sites keep their
-    own control step (a wave drives the wave site without a position)."""
-    if config.coupling == "wave":
-        return SideControl(True, (WaveForward,))
-    return SideControl(config.coupling == "tdpa2")
+    """How the live safety layer guards the robot site
+    (:func:`~lagless.couplings.position_sides.coupling_control`)."""
+    return coupling_control(config.coupling)
 
 
 def robot_side(

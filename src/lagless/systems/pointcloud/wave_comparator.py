@@ -49,11 +49,10 @@ from dataclasses import dataclass
 
 from lagless.clock import Rate
 from lagless.config import check, group, param
-from lagless.couplings.position_sides import POSITION_COUPLINGS, DeadbandParams
+from lagless.couplings.position_sides import POSITION_COUPLINGS, DeadbandParams, coupling_control
 from lagless.couplings.tdpa import TdpaParams
 from lagless.couplings.tdpa2 import TwoPortParams
 from lagless.couplings.wave_sides import WAVE_FORCES
-from lagless.messages import WaveForward
 from lagless.operators import DEVICE_PRESETS, OperatorParams
 from lagless.results import RunResult
 from lagless.run import Plan, SideControl, run_plan, symmetric_channels
@@ -161,12 +160,9 @@ class XuWaveConfig:
 
 
 def side_control(config: XuWaveConfig) -> SideControl:
-    """How the live safety layer guards the robot site: the wave side keeps its own control
-    step, each forward wave a command to the safety layer; the two-port side keeps its own
-    (its command carries the drift); the others track the commanded position."""
-    if config.coupling == "wave":
-        return SideControl(True, (WaveForward,))
-    return SideControl(config.coupling == "tdpa2")
+    """How the live safety layer guards the robot site
+    (:func:`~lagless.couplings.position_sides.coupling_control`)."""
+    return coupling_control(config.coupling)
 
 
 def wave_plan() -> Plan:

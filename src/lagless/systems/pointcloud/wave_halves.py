@@ -184,13 +184,12 @@ class WaveLocalHalf(HalfDefaults):
         self.device = HapticDevice(device_preset(config.device))
         plan = exploration_plan(config.press_force, scene.tool_radius, scene)
         self.operator = ContourOperator(config.operator, plan, TICK)
-        self.master: WaveMaster | None = None
         self.local: WaveLocalSide | LocalSide
         if config.coupling == "wave":
-            self.master = WaveMaster(
+            master = WaveMaster(
                 _impedance(config), POSITION_SCALE, config.force_scale, WaveFilter(config.wave_filter, TICK)
             )
-            self.local = WaveLocalSide(self.device, endpoint, self.master, _deadband(config))
+            self.local = WaveLocalSide(self.device, endpoint, master, _deadband(config))
         else:
             hand = config.operator.hand_mass
             self.local = position_local_side(position_params(config), self.device, endpoint, hand, TICK)
@@ -205,7 +204,7 @@ class WaveLocalHalf(HalfDefaults):
             "sent_forward": 1,
             "segment": 1,
         }
-        if self.master is not None:
+        if isinstance(self.local, WaveLocalSide):
             self.layout |= {"wave_forward": 3, "hold_energy_forward": 1}
 
     def schedule(self, scheduler: Scheduler) -> None:
@@ -224,6 +223,6 @@ class WaveLocalHalf(HalfDefaults):
             float(self._endpoint.stats_out.sent_packets),
             float(self.operator.segment),
         ]
-        if self.master is not None and isinstance(self.local, WaveLocalSide):
-            row += [*self.master.u_out.tolist(), self.local.hold_energy]
+        if isinstance(self.local, WaveLocalSide):
+            row += [*self.local.master.u_out.tolist(), self.local.hold_energy]
         return row
